@@ -1,0 +1,28 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "archie_dynamics"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    package_data={package_name: ["config/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="Archie developers",
+    maintainer_email="archie-dev@example.com",
+    description="Newton-Euler inverse dynamics of Archie (paper eq. 1-8), ground wrenches, ZMP admissibility, torque node.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            # "<exe> = archie_dynamics.<module>:main",
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""archie_sim: Archie hardware stand-in in pybullet, rosbag2 recorder and replay."""

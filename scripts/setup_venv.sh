@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Create (or reuse) the project venv and install the pinned dependencies and the four
+# Archie packages into it. Idempotent: reinstalls only when a requirement file changed.
+# Needs: python3 (3.11) with venv. Venv location: $ARCHIE_VENV or <repo>/.venv.
+set -eo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+VENV="${ARCHIE_VENV:-$ROOT/.venv}"
+PYTHON="${PYTHON:-python3}"
+cd "$ROOT"
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "[setup] creating venv $VENV" >&2
+  "$PYTHON" -m venv "$VENV"
+fi
+stamp="$VENV/.archie-install-hash"
+hash=$(cat requirements.txt constraints.txt ros2_ws/src/*/setup.py ros2_ws/src/*/setup.cfg | sha256sum | cut -d' ' -f1)
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$hash" ]; then
+  echo "[setup] installing pinned dependencies (first run takes about a minute)" >&2
+  "$VENV/bin/python" -m pip install -q --upgrade "pip>=24" >&2
+  "$VENV/bin/python" -m pip install -q -r requirements.txt -c constraints.txt >&2
+  "$VENV/bin/python" -m pip install -q --no-deps \
+    -e ros2_ws/src/archie_description -e ros2_ws/src/archie_dynamics \
+    -e ros2_ws/src/archie_gait -e ros2_ws/src/archie_sim >&2
+  echo "$hash" > "$stamp"
+fi
