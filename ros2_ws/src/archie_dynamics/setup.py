@@ -22,7 +22,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # "<exe> = archie_dynamics.<module>:main",
+            "torque_node = archie_dynamics.torque_node:main",
         ],
     },
 )

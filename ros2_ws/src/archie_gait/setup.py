@@ -22,7 +22,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # "<exe> = archie_gait.<module>:main",
+            "gait_node = archie_gait.gait_node:main",
         ],
     },
 )

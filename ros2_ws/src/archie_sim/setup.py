@@ -22,7 +22,11 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # "<exe> = archie_sim.<module>:main",
+            "sim_node = archie_sim.sim_node:main",
+            "recorder_node = archie_sim.recorder_node:main",
+            "replay_node = archie_sim.replay_node:main",
+            "archie_bag_info = archie_sim.bag_info:main",
+            "archie_analyze = archie_sim.analysis.cli:main",
         ],
     },
 )
