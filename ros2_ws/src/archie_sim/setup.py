@@ -27,6 +27,7 @@ setup(
             "replay_node = archie_sim.replay_node:main",
             "archie_bag_info = archie_sim.bag_info:main",
             "archie_analyze = archie_sim.analysis.cli:main",
+            "archie_walk = archie_sim.walk_run:main",
         ],
     },
 )
