@@ -1,0 +1,180 @@
+"""recorder_node: writes the suite's topics to a rosbag2 bag (rosbags, mcap or sqlite3).
+
+Raw subscriptions (the callback gets the CDR bytes, nothing re-serialised) with the QoS of
+docs/interfaces.md; each message is stamped with its receive time on the node's ROS clock
+(sim time under use_sim_time), as `ros2 bag record` does. SIGINT/SIGTERM or the end of the
+run drains the pending messages and closes the bag complete (metadata.yaml written).
+"""
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from .bag_recording import Recorder
+from .bag_topics import SUITE_TOPICS, parse_topic_spec, topic_qos
+from .bag_writer import STORAGES, BagWriteError
+
+PARAMS = [
+    ("topics", list(SUITE_TOPICS), "topics to record: '/name' (suite topic) or '/name:pkg/msg/Type'"),
+    ("bag_path", "", "output bag directory (must not exist); '' = ./archie_bag_<date>_<time>"),
+    ("storage", "mcap", "storage plugin: mcap or sqlite3"),
+    ("drain_timeout_s", 2.0, "at shutdown, wall seconds to keep taking pending messages (0..30)"),
+]
+
+
+def message_class(msgtype: str):
+    """rclpy message class for 'pkg/msg/Type'."""
+    pkg, _, name = msgtype.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError):
+        raise ValueError(f"message type {msgtype} is not installed") from None
+
+
+def rclpy_qos(q, keep_all: bool = False):
+    """rclpy QoSProfile of a TopicQos; keep_all: reader-side KEEP_ALL history (the recorder's
+    DDS reader buffers every sample, so a slow Python callback never overwrites one)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    keep_all = keep_all or q.history == "keep_all"
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
+        depth=q.depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT if q.reliability == "best_effort" else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if q.durability == "transient_local" else DurabilityPolicy.VOLATILE,
+    )
+
+
+def _qos_time(duration):
+    from rosbags.interfaces import QosTime
+    ns = int(duration.nanoseconds)
+    return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def offered_profiles(node, topic: str):
+    """Offered QoS of the topic's publishers (rosbags Qos list) from discovery."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
+    out = []
+    for info in node.get_publishers_info_by_topic(topic):
+        p = info.qos_profile
+        out.append(Qos(QosHistory(int(p.history)), int(p.depth), QosReliability(int(p.reliability)),
+                       QosDurability(int(p.durability)), _qos_time(p.deadline), _qos_time(p.lifespan),
+                       QosLiveliness(int(p.liveliness)), _qos_time(p.liveliness_lease_duration),
+                       bool(p.avoid_ros_namespace_conventions)))
+    return out
+
+
+def _make_node():
+    from rclpy.clock import Clock, ClockType
+    from rclpy.node import Node
+
+    from archie_description.ros_common import declare_from_spec
+
+    class RecorderNode(Node):
+        def __init__(self):
+            super().__init__("recorder_node")
+            p = declare_from_spec(self, PARAMS)
+            try:
+                topics = dict(parse_topic_spec(s) for s in p["topics"])
+                if not topics:
+                    raise ValueError("parameter topics: empty list")
+                if p["storage"] not in STORAGES:
+                    raise ValueError(f"parameter storage: {p['storage']!r}, expected one of {sorted(STORAGES)}")
+                if not 0.0 <= float(p["drain_timeout_s"]) <= 30.0:
+                    raise ValueError(f"parameter drain_timeout_s: {p['drain_timeout_s']} outside 0..30")
+                classes = {t: message_class(m) for t, m in topics.items()}
+                path = p["bag_path"] or datetime.now().strftime("archie_bag_%Y%m%d_%H%M%S")
+                self.recorder = Recorder(Path(path), topics, p["storage"],
+                                         offered_qos=lambda t: offered_profiles(self, t))
+            except (ValueError, BagWriteError) as exc:
+                self.get_logger().error(f"refusing to start: {exc}")
+                raise SystemExit(2) from None
+            self.drain_timeout_s = float(p["drain_timeout_s"])
+            self.bag_path = Path(path)
+            self._closed = False
+            clock = self.get_clock()
+            self._subs = {}
+            for topic, cls in classes.items():
+                def callback(data, topic=topic):
+                    self.recorder.on_message(topic, clock.now().nanoseconds, data)
+                    self._take_pending(topic)
+                self._subs[topic] = self.create_subscription(
+                    cls, topic, callback, rclpy_qos(topic_qos(topic), keep_all=True), raw=True)
+            # SIGINT/SIGTERM only set a flag; a steady-clock timer (fires without /clock too)
+            # ends the spin between two callbacks, so the rclpy context stays valid for the
+            # drain in on_shutdown and no write is interrupted half way.
+            self._stop_requested = False
+            signal.signal(signal.SIGINT, self._request_stop)
+            signal.signal(signal.SIGTERM, self._request_stop)
+            self.create_timer(0.05, self._check_stop, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.get_logger().info(f"recording {len(topics)} topics to {self.bag_path} ({p['storage']})")
+
+        def _take_pending(self, topic: str, limit: int = 500) -> None:
+            """Take the messages already queued on `topic` in one go (one executor wake-up
+            per batch instead of per message: the recorder keeps up with ~20 streams at
+            200 Hz). Each gets its own receive time."""
+            sub = self._subs[topic]
+            clock = self.get_clock()
+            with sub.handle:
+                for _ in range(limit):
+                    info = sub.handle.take_message(sub.msg_type, True)
+                    if info is None:
+                        return
+                    self.recorder.on_message(topic, clock.now().nanoseconds, info[0])
+
+        def _request_stop(self, *_):
+            self._stop_requested = True
+
+        def _check_stop(self):
+            if self._stop_requested and not self._closed:
+                raise KeyboardInterrupt
+
+        def _drain(self):
+            """Take the messages DDS already delivered but the executor has not handed over."""
+            import rclpy
+            from rclpy.executors import SingleThreadedExecutor
+            try:
+                executor = SingleThreadedExecutor(context=self.context)
+                executor.add_node(self)
+            except Exception:  # context already shut down
+                return
+            deadline = time.monotonic() + self.drain_timeout_s
+            quiet = 0
+            while time.monotonic() < deadline and quiet < 3 and rclpy.ok(context=self.context):
+                before = self.recorder.total
+                try:
+                    executor.spin_once(timeout_sec=0.05)
+                except (Exception, KeyboardInterrupt):
+                    break
+                quiet = quiet + 1 if self.recorder.total == before else 0
+            executor.remove_node(self)
+            executor.shutdown(timeout_sec=0)
+
+        def on_shutdown(self):
+            if self._closed:
+                return
+            self._closed = True
+            self._drain()
+            counts = self.recorder.close()
+            summary = ", ".join(f"{t}: {n}" for t, n in sorted(counts.items()))
+            # print as well as log: the rcl logger may already be gone at interpreter exit
+            line = f"closed bag {self.bag_path}: {sum(counts.values())} messages ({summary})"
+            try:
+                self.get_logger().info(line)
+            except Exception:
+                pass
+            print(f"[recorder_node] {line}", flush=True)
+
+    return RecorderNode()
+
+
+def main(args=None) -> None:
+    from archie_description.ros_common import spin_node
+    sys.exit(spin_node(_make_node, args))
+
+
+if __name__ == "__main__":
+    main()
