@@ -1,0 +1,134 @@
+"""Configuration of the hardware stand-in (ROS-free): defaults, validation, ROS parameter names.
+
+Gains are per joint type. Defaults (feasibility study, docs/sim.md "Servo"): Kp 300 N m/rad on
+hips and knees, 200 on the ankles; Kd 2 N m s/rad on hips and knees, 0.5 on the ankles (the
+light feet make an explicit ankle damping above ~0.5 chatter at a 1 kHz physics step).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from archie_description.model import JOINT_TYPES
+
+DEFAULT_KP_NM_PER_RAD = {"hip_roll": 300.0, "hip_pitch": 300.0, "knee": 300.0, "ankle_pitch": 200.0,
+                         "ankle_roll": 200.0}
+DEFAULT_KD_NMS_PER_RAD = {"hip_roll": 2.0, "hip_pitch": 2.0, "knee": 2.0, "ankle_pitch": 0.5,
+                          "ankle_roll": 0.5}
+TIME_MODES = ("lockstep", "realtime")
+
+
+def kp_param(jtype: str) -> str:
+    return f"kp_{jtype}_nm_per_rad"
+
+
+def kd_param(jtype: str) -> str:
+    return f"kd_{jtype}_nms_per_rad"
+
+
+@dataclass
+class SimConfig:
+    """Physics and servo settings of SimCore. Field names are the ROS parameter names."""
+
+    physics_rate_hz: float = 1000.0
+    control_rate_hz: float = 200.0
+    kp_nm_per_rad: dict = field(default_factory=lambda: dict(DEFAULT_KP_NM_PER_RAD))
+    kd_nms_per_rad: dict = field(default_factory=lambda: dict(DEFAULT_KD_NMS_PER_RAD))
+    effort_limit_scale: float = 1.0
+    lateral_friction: float = 1.0
+    gui: bool = False
+    fall_min_pelvis_height_m: float = 0.35
+    fall_max_tilt_rad: float = 0.6
+    min_normal_force_n: float = 1.0
+    solver_iterations: int = 50
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control tick."""
+        return int(round(self.physics_rate_hz / self.control_rate_hz))
+
+    @property
+    def control_dt_ns(self) -> int:
+        """Control tick in integer nanoseconds (a stamp of tick k is k * control_dt_ns)."""
+        return int(round(1e9 / self.control_rate_hz))
+
+    @property
+    def physics_dt_s(self) -> float:
+        return 1.0 / self.physics_rate_hz
+
+    def errors(self) -> list[str]:
+        """Problems, each naming the ROS parameter; empty if the configuration is valid."""
+        errs = []
+
+        def check(name, value, ok, what):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
+                errs.append(f"parameter {name}={value!r}: {what}")
+
+        check("physics_rate_hz", self.physics_rate_hz, lambda v: 100 <= v <= 20000, "must be in [100, 20000] Hz")
+        check("control_rate_hz", self.control_rate_hz, lambda v: 1 <= v <= self.physics_rate_hz,
+              "must be in [1, physics_rate_hz] Hz")
+        if not errs:
+            ratio = self.physics_rate_hz / self.control_rate_hz
+            if abs(ratio - round(ratio)) > 1e-9:
+                errs.append(f"parameter control_rate_hz={self.control_rate_hz}: physics_rate_hz/control_rate_hz "
+                            f"= {ratio} must be an integer")
+            if abs(1e9 / self.control_rate_hz - round(1e9 / self.control_rate_hz)) > 1e-6:
+                errs.append(f"parameter control_rate_hz={self.control_rate_hz}: the tick must be an integer "
+                            "number of nanoseconds")
+        for jtype in JOINT_TYPES:
+            check(kp_param(jtype), self.kp_nm_per_rad.get(jtype), lambda v: 0 <= v <= 1e5, "must be in [0, 1e5] N m/rad")
+            check(kd_param(jtype), self.kd_nms_per_rad.get(jtype), lambda v: 0 <= v <= 1e3, "must be in [0, 1e3] N m s/rad")
+        check("effort_limit_scale", self.effort_limit_scale, lambda v: 0 < v <= 10, "must be in (0, 10]")
+        check("lateral_friction", self.lateral_friction, lambda v: 0 <= v <= 10, "must be in [0, 10]")
+        check("fall_min_pelvis_height_m", self.fall_min_pelvis_height_m, lambda v: 0 <= v < 5, "must be in [0, 5) m")
+        check("fall_max_tilt_rad", self.fall_max_tilt_rad, lambda v: 0 < v <= math.pi, "must be in (0, pi] rad")
+        check("min_normal_force_n", self.min_normal_force_n, lambda v: 0 < v < 1e3, "must be in (0, 1000) N")
+        check("solver_iterations", self.solver_iterations, lambda v: 1 <= v <= 1000 and int(v) == v,
+              "must be an integer in [1, 1000]")
+        if not isinstance(self.gui, bool):
+            errs.append(f"parameter gui={self.gui!r}: must be a bool")
+        return errs
+
+    def validated(self) -> "SimConfig":
+        errs = self.errors()
+        if errs:
+            raise ValueError("; ".join(errs))
+        return self
+
+    @classmethod
+    def from_params(cls, values: dict[str, Any]) -> "SimConfig":
+        """From flat ROS parameter values (kp_<type>_nm_per_rad etc.); unknown keys ignored."""
+        cfg = cls()
+        for f in fields(cls):
+            if f.name in values and f.name not in ("kp_nm_per_rad", "kd_nms_per_rad"):
+                setattr(cfg, f.name, values[f.name])
+        for jtype in JOINT_TYPES:
+            if kp_param(jtype) in values:
+                cfg.kp_nm_per_rad[jtype] = values[kp_param(jtype)]
+            if kd_param(jtype) in values:
+                cfg.kd_nms_per_rad[jtype] = values[kd_param(jtype)]
+        return cfg
+
+
+def param_spec() -> list[tuple[str, Any, str]]:
+    """(name, default, description) of the SimCore parameters, for declare_from_spec."""
+    d = SimConfig()
+    spec = [
+        ("physics_rate_hz", d.physics_rate_hz, "physics step rate (Hz); an integer multiple of control_rate_hz"),
+        ("control_rate_hz", d.control_rate_hz, "control tick rate (Hz): /clock, measurements, one command per tick"),
+    ]
+    for jtype in JOINT_TYPES:
+        spec.append((kp_param(jtype), d.kp_nm_per_rad[jtype], f"servo stiffness of the {jtype} joints (N m/rad)"))
+    for jtype in JOINT_TYPES:
+        spec.append((kd_param(jtype), d.kd_nms_per_rad[jtype], f"servo damping of the {jtype} joints (N m s/rad)"))
+    spec += [
+        ("effort_limit_scale", d.effort_limit_scale, "servo torque limit as a multiple of the model's effort limit"),
+        ("lateral_friction", d.lateral_friction, "Coulomb friction coefficient foot-ground"),
+        ("gui", d.gui, "open the pybullet GUI (default headless)"),
+        ("fall_min_pelvis_height_m", d.fall_min_pelvis_height_m, "fall if the pelvis origin is below this height (m)"),
+        ("fall_max_tilt_rad", d.fall_max_tilt_rad, "fall if the pelvis z axis tilts more than this from vertical (rad)"),
+        ("min_normal_force_n", d.min_normal_force_n, "below this normal force a CoP/ZMP is undefined (NaN) (N)"),
+        ("solver_iterations", d.solver_iterations, "pybullet constraint solver iterations per step"),
+    ]
+    return spec
