@@ -1,0 +1,126 @@
+"""Ground wrenches: transforms, the ZMP, and the double-support split (vectorised over N).
+
+A wrench is (N,6): force (N) then moment (N m) about the named origin. The ground is the
+plane z = 0 of the root sole frame (sole flat).
+
+Double-support split (Kajita's ZMP-ratio distribution, made exact and continuous):
+  1. alpha_ramp: ZMP position s along the unit vector d from the other sole centre to the
+     root sole centre, ramped between the other sole's far edge (s = e_o, alpha = 0) and the
+     root sole's near edge (s = e_r, alpha = 1), clamped to [0, 1]. The ZMP inside the root
+     sole gives alpha = 1, inside the other sole alpha = 0: the split reaches the single-
+     support wrench as the ZMP enters the next stance sole.
+  2. Centres of pressure c_r = p + (1 - alpha) Delta, c_o = p - alpha Delta (Delta = root
+     centre - other centre), so alpha c_r + (1 - alpha) c_o = p exactly and each CoP sits at
+     the same place relative to its own sole. alpha is clipped to the interval of values that
+     keeps both CoPs inside their soles (slab intersection in each sole's axes) when it exists.
+  3. Forces f_r = alpha F, f_o = (1 - alpha) F; free moments about the CoPs alpha tau_z and
+     (1 - alpha) tau_z, tau_z = vertical moment of the total wrench about the ZMP.
+The sum of the two foot wrenches equals the total wrench to rounding.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+EPS_FORCE_N = 1e-9
+
+
+def shift_moment(wrench: np.ndarray, new_origin_in_old_m: np.ndarray) -> np.ndarray:
+    """Same wrench about a new origin (same axes): n' = n - r x f."""
+    out = np.array(wrench, dtype=float, copy=True)
+    out[..., 3:] = wrench[..., 3:] - np.cross(new_origin_in_old_m, wrench[..., :3])
+    return out
+
+
+def wrench_to_parent(wrench_in_child: np.ndarray, rot_child_in_parent: np.ndarray,
+                     origin_child_in_parent_m: np.ndarray) -> np.ndarray:
+    """Wrench at the child origin (child axes) -> at the parent origin (parent axes)."""
+    f = np.einsum("...ij,...j->...i", rot_child_in_parent, wrench_in_child[..., :3])
+    n = np.einsum("...ij,...j->...i", rot_child_in_parent, wrench_in_child[..., 3:])
+    return np.concatenate([f, n + np.cross(origin_child_in_parent_m, f)], axis=-1)
+
+
+def wrench_to_child(wrench_in_parent: np.ndarray, rot_child_in_parent: np.ndarray,
+                    origin_child_in_parent_m: np.ndarray) -> np.ndarray:
+    """Inverse of wrench_to_parent."""
+    shifted = shift_moment(wrench_in_parent, origin_child_in_parent_m)
+    rt = np.swapaxes(rot_child_in_parent, -1, -2)
+    return np.concatenate([np.einsum("...ij,...j->...i", rt, shifted[..., :3]),
+                           np.einsum("...ij,...j->...i", rt, shifted[..., 3:])], axis=-1)
+
+
+def zmp_on_ground(wrench: np.ndarray) -> np.ndarray:
+    """ZMP (N,3) on z = 0 of the frame the wrench is about (origin on the ground):
+    p_x = -n_y / f_z, p_y = n_x / f_z. NaN where f_z <= 0 (no contact force)."""
+    fz = wrench[..., 2]
+    ok = fz > EPS_FORCE_N
+    safe = np.where(ok, fz, 1.0)
+    p = np.stack([-wrench[..., 4] / safe, wrench[..., 3] / safe, np.zeros_like(fz)], axis=-1)
+    p[~ok] = np.nan
+    return p
+
+
+def _slab_interval(a0, b, half, lo, hi):
+    """Restrict [lo, hi] to the t with |a0 - t b| <= half (vectorised)."""
+    moving = np.abs(b) > 1e-12
+    safe_b = np.where(moving, b, 1.0)
+    t1, t2 = (a0 - half) / safe_b, (a0 + half) / safe_b
+    lo = np.where(moving, np.maximum(lo, np.minimum(t1, t2)), np.where(np.abs(a0) <= half, lo, np.inf))
+    hi = np.where(moving, np.minimum(hi, np.maximum(t1, t2)), np.where(np.abs(a0) <= half, hi, -np.inf))
+    return lo, hi
+
+
+def split_double_support(total_at_root: np.ndarray, other_rot_in_root: np.ndarray,
+                         other_origin_in_root_m: np.ndarray, sole_length_m: float, sole_width_m: float):
+    """Split the total ground wrench (N,6, root sole frame and origin) between the feet.
+
+    Returns (root_wrench (N,6) root sole frame, other_wrench (N,6) other sole frame and origin,
+    alpha (N,) share of the root foot, cop_root (N,3), cop_other (N,3) in the root sole frame).
+    """
+    n = total_at_root.shape[0]
+    half = np.array([sole_length_m / 2, sole_width_m / 2])
+    force = total_at_root[:, :3]
+    p = zmp_on_ground(total_at_root)
+    loaded = np.isfinite(p[:, 0])
+    p = np.where(loaded[:, None], p, 0.0)
+    o = other_origin_in_root_m[:, :2]
+    delta = -o                                              # root centre (0) - other centre
+    dist = np.linalg.norm(delta, axis=1)
+    d = delta / np.where(dist > 1e-12, dist, 1.0)[:, None]
+    u_o, v_o = other_rot_in_root[:, :2, 0], other_rot_in_root[:, :2, 1]
+    h_o = half[0] * np.abs(np.sum(u_o * d, 1)) + half[1] * np.abs(np.sum(v_o * d, 1))
+    h_r = half[0] * np.abs(d[:, 0]) + half[1] * np.abs(d[:, 1])
+    s = np.sum((p[:, :2] - o) * d, axis=1)
+    e_o, e_r = h_o, dist - h_r
+    gap = e_r - e_o
+    ramp = np.where(gap > 1e-9, (s - e_o) / np.where(gap > 1e-9, gap, 1.0), s / np.where(dist > 1e-12, dist, 1.0))
+    ramp = np.clip(ramp, 0.0, 1.0)
+    lo, hi = np.zeros(n), np.ones(n)
+    rel = p[:, :2] - o                                          # c_o - o = rel - t delta
+    for axis_vec, h in ((u_o, half[0]), (v_o, half[1])):       # other sole: c_o inside
+        lo, hi = _slab_interval(np.sum(rel * axis_vec, 1), np.sum(delta * axis_vec, 1), h, lo, hi)
+    for k in range(2):                                          # root sole: c_r - 0 = rel - t delta too
+        lo, hi = _slab_interval(rel[:, k], delta[:, k], half[k], lo, hi)
+    feasible = lo <= hi
+    alpha = np.where(feasible, np.clip(ramp, lo, np.where(feasible, hi, 1.0)), ramp)
+    alpha = np.where(loaded, alpha, 1.0)
+    cop_r = p.copy()
+    cop_r[:, :2] += (1 - alpha)[:, None] * delta
+    cop_o = p.copy()
+    cop_o[:, :2] -= alpha[:, None] * delta
+    tau_z = total_at_root[:, 5] - (p[:, 0] * force[:, 1] - p[:, 1] * force[:, 0])
+    f_r = alpha[:, None] * force
+    f_o = (1 - alpha)[:, None] * force
+    zhat = np.zeros((n, 3))
+    zhat[:, 2] = 1.0
+    root = np.concatenate([f_r, np.cross(cop_r, f_r) + (alpha * tau_z)[:, None] * zhat], axis=1)
+    other_at_o = np.concatenate([f_o, np.cross(cop_o - other_origin_in_root_m, f_o)
+                                 + ((1 - alpha) * tau_z)[:, None] * zhat], axis=1)
+    rt = np.swapaxes(other_rot_in_root, 1, 2)
+    other = np.concatenate([np.einsum("nij,nj->ni", rt, other_at_o[:, :3]),
+                            np.einsum("nij,nj->ni", rt, other_at_o[:, 3:])], axis=1)
+    # unloaded samples (f_z <= 0): everything stays on the root, no meaningful CoP
+    root = np.where(loaded[:, None], root, total_at_root)
+    other = np.where(loaded[:, None], other, 0.0)
+    cop_r[~loaded] = np.nan
+    cop_o[~loaded] = np.nan
+    return root, other, alpha, cop_r, cop_o

@@ -1,0 +1,99 @@
+"""archie_dynamics core against Pinocchio on the URDF (single support, static)."""
+import numpy as np
+import pytest
+from archie_description.model import load_model
+from archie_dynamics.pinocchio_reference import PinocchioReference
+from archie_dynamics.solver import InverseDynamics
+
+pytestmark = pytest.mark.timeout(120)
+N_RANDOM = 1000
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+@pytest.fixture(scope="module")
+def dyn(model):
+    return InverseDynamics(model)
+
+
+@pytest.fixture(scope="module")
+def ref(model):
+    return PinocchioReference(model)
+
+
+def random_motion(model, n, seed):
+    rng = np.random.default_rng(seed)
+    lo = np.array([j.lower_rad for j in model.joints])
+    hi = np.array([j.upper_rad for j in model.joints])
+    vmax = np.array([j.velocity_rad_s for j in model.joints])
+    return rng.uniform(lo, hi, (n, 10)), rng.uniform(-vmax, vmax, (n, 10)), rng.uniform(-50, 50, (n, 10))
+
+
+def test_every_body_is_on_one_link(model, dyn):
+    for chain in dyn.chains.values():
+        names = [b for link in chain.link_bodies for b in link]
+        assert sorted(names) == sorted(model.bodies)
+        assert chain.mass_kg.sum() + chain.foot0_mass_kg == pytest.approx(model.total_mass_kg, abs=1e-12)
+        assert chain.link_bodies[5] == ("pelvis", "trunk")
+
+
+@pytest.mark.parametrize("stance", ["left", "right"])
+def test_random_single_support_matches_pinocchio(model, dyn, ref, stance):
+    q, qd, qdd = random_motion(model, N_RANDOM, seed=1 if stance == "left" else 2)
+    res = dyn.batch(q, qd, qdd, f"{stance}_stance")
+    leg = 0 if stance == "left" else 1
+    worst_tau = worst_wrench = 0.0
+    for k in range(N_RANDOM):
+        tau, wrench, base_residual = ref.single_support(q[k], qd[k], qdd[k], stance)
+        assert np.abs(base_residual).max() < 1e-9  # fext balances the free flyer
+        worst_tau = max(worst_tau, np.abs(res.tau_nm[k] - tau).max())
+        worst_wrench = max(worst_wrench, np.abs(res.foot_wrench[k, leg] - wrench).max())
+    assert worst_tau < 1e-8, worst_tau
+    assert worst_wrench < 1e-8, worst_wrench
+    assert np.all(res.foot_wrench[:, 1 - leg] == 0.0)
+    assert np.all(res.root == stance)
+    # torques are large enough here for the tolerance to mean something
+    assert np.abs(res.tau_nm).max() > 1.0
+
+
+@pytest.mark.parametrize("stance", ["left", "right"])
+def test_per_sample_equals_batch(model, dyn, stance):
+    q, qd, qdd = random_motion(model, 20, seed=3)
+    res = dyn.batch(q, qd, qdd, f"{stance}_stance")
+    for k in range(20):
+        one = dyn.sample(q[k], qd[k], qdd[k], f"{stance}_stance")
+        np.testing.assert_allclose(one.tau_nm[0], res.tau_nm[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(one.foot_wrench[0], res.foot_wrench[k], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("stance", ["left", "right"])
+def test_static_weight_and_generalized_gravity(model, dyn, ref, stance):
+    q, _, _ = random_motion(model, 50, seed=4)
+    q[0] = model.nominal_joint_positions_rad()
+    zero = np.zeros_like(q)
+    res = dyn.batch(q, zero, zero, f"{stance}_stance")
+    leg = 0 if stance == "left" else 1
+    weight = model.total_mass_kg * model.gravity_m_s2
+    np.testing.assert_allclose(res.foot_wrench[:, leg, 2], weight, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(res.foot_wrench[:, leg, :2], 0.0, atol=1e-10)
+    np.testing.assert_allclose(res.foot_wrench[:, leg, 5], 0.0, atol=1e-10)
+    for k in range(len(q)):
+        np.testing.assert_allclose(res.tau_nm[k], ref.static_torques(q[k], stance), rtol=0, atol=1e-9)
+    # the static ZMP is the ground projection of the whole-body CoM
+    _, com, _ = ref.centroidal_wrench(q[0], zero[0], zero[0], stance)
+    np.testing.assert_allclose(res.zmp_m[0, :2], com[:2], atol=1e-12)
+
+
+def test_bad_input_is_rejected(dyn):
+    z = np.zeros(10)
+    with pytest.raises(ValueError, match="unknown support phase"):
+        dyn.sample(z, z, z, "flying")
+    with pytest.raises(ValueError, match=r"\(N,10\)"):
+        dyn.batch(np.zeros((3, 9)), np.zeros((3, 9)), np.zeros((3, 9)), "left_stance")
+    with pytest.raises(ValueError, match="friction_coefficient"):
+        InverseDynamics(dyn.model, friction_coefficient=0.0)
+    with pytest.raises(ValueError, match="double_support_root"):
+        InverseDynamics(dyn.model, double_support_root="middle")
