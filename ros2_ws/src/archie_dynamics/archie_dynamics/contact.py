@@ -4,11 +4,10 @@ A wrench is (N,6): force (N) then moment (N m) about the named origin. The groun
 plane z = 0 of the root sole frame (sole flat).
 
 Double-support split (Kajita's ZMP-ratio distribution, made exact and continuous):
-  1. alpha_ramp: ZMP position s along the unit vector d from the other sole centre to the
-     root sole centre, ramped between the other sole's far edge (s = e_o, alpha = 0) and the
-     root sole's near edge (s = e_r, alpha = 1), clamped to [0, 1]. The ZMP inside the root
-     sole gives alpha = 1, inside the other sole alpha = 0: the split reaches the single-
-     support wrench as the ZMP enters the next stance sole.
+  1. alpha_ramp = d_o / (d_o + d_r), d_k: distance from the ZMP to sole k (0 inside it). The
+     ZMP inside the root sole gives alpha = 1, inside the other sole alpha = 0, in between it
+     varies continuously (linearly across the gap between side-by-side feet): the split
+     reaches the single-support wrench as the ZMP enters the next stance sole.
   2. Centres of pressure c_r = p + (1 - alpha) Delta, c_o = p - alpha Delta (Delta = root
      centre - other centre), so alpha c_r + (1 - alpha) c_o = p exactly and each CoP sits at
      the same place relative to its own sole. alpha is clipped to the interval of values that
@@ -59,6 +58,11 @@ def zmp_on_ground(wrench: np.ndarray) -> np.ndarray:
     return p
 
 
+def _outside_distance(point_local: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Distance (N,) from points (N,2, sole axes, from the sole centre) to the sole, 0 inside."""
+    return np.linalg.norm(np.maximum(np.abs(point_local) - half, 0.0), axis=1)
+
+
 def _slab_interval(a0, b, half, lo, hi):
     """Restrict [lo, hi] to the t with |a0 - t b| <= half (vectorised)."""
     moving = np.abs(b) > 1e-12
@@ -84,18 +88,13 @@ def split_double_support(total_at_root: np.ndarray, other_rot_in_root: np.ndarra
     p = np.where(loaded[:, None], p, 0.0)
     o = other_origin_in_root_m[:, :2]
     delta = -o                                              # root centre (0) - other centre
-    dist = np.linalg.norm(delta, axis=1)
-    d = delta / np.where(dist > 1e-12, dist, 1.0)[:, None]
     u_o, v_o = other_rot_in_root[:, :2, 0], other_rot_in_root[:, :2, 1]
-    h_o = half[0] * np.abs(np.sum(u_o * d, 1)) + half[1] * np.abs(np.sum(v_o * d, 1))
-    h_r = half[0] * np.abs(d[:, 0]) + half[1] * np.abs(d[:, 1])
-    s = np.sum((p[:, :2] - o) * d, axis=1)
-    e_o, e_r = h_o, dist - h_r
-    gap = e_r - e_o
-    ramp = np.where(gap > 1e-9, (s - e_o) / np.where(gap > 1e-9, gap, 1.0), s / np.where(dist > 1e-12, dist, 1.0))
-    ramp = np.clip(ramp, 0.0, 1.0)
+    rel = p[:, :2] - o                                          # ZMP from the other sole centre
+    dist_o = _outside_distance(np.stack([np.sum(rel * u_o, 1), np.sum(rel * v_o, 1)], 1), half)
+    dist_r = _outside_distance(p[:, :2], half)
+    both = dist_o + dist_r
+    ramp = np.where(both > 1e-12, dist_o / np.where(both > 1e-12, both, 1.0), 0.5)
     lo, hi = np.zeros(n), np.ones(n)
-    rel = p[:, :2] - o                                          # c_o - o = rel - t delta
     for axis_vec, h in ((u_o, half[0]), (v_o, half[1])):       # other sole: c_o inside
         lo, hi = _slab_interval(np.sum(rel * axis_vec, 1), np.sum(delta * axis_vec, 1), h, lo, hi)
     for k in range(2):                                          # root sole: c_r - 0 = rel - t delta too
