@@ -1,0 +1,138 @@
+"""torque_node over DDS: commands equal the core's batch result; bad input dropped; bad params."""
+from __future__ import annotations
+
+import math
+import subprocess
+
+import numpy as np
+import pytest
+from archie_description.model import load_model
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from ros_helpers import VENV_BIN, NodeProcess, next_domain_id, ros_env, wait_for
+
+pytestmark = pytest.mark.timeout(120)
+DT_NS = 5_000_000
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+@pytest.fixture
+def running(monkeypatch):
+    """(torque_node process, client) on a fresh domain; both stopped in teardown."""
+    from archie_dynamics.reference_client import ReferenceClient
+    domain = next_domain_id()
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    node = NodeProcess("torque_node", env=ros_env(domain))
+    client = None
+    try:
+        client = ReferenceClient(domain)
+        wait_for(client.matched, 30.0, "torque_node's topics to match")
+        yield node, client
+    finally:
+        if client is not None:
+            client.close()
+        node.stop()
+
+
+def test_commands_equal_the_batch_result(model, running):
+    from archie_dynamics.solver import InverseDynamics
+    from archie_dynamics.synthetic import shift_and_step
+    node, client = running
+    walk = shift_and_step(model)
+    idx = np.arange(275, 325)  # 50 ticks across the double -> left-stance switch
+    ref = InverseDynamics(model).batch(walk.q[idx], walk.qd[idx], walk.qdd[idx], walk.phase[idx],
+                                       walk.pelvis_in_world[idx])
+    names = list(model.joint_names)
+    order = np.random.default_rng(0).permutation(10)  # the node must reorder by name
+    stamps = [(1000 + int(i)) * DT_NS for i in idx]
+    for s, i in zip(stamps, idx):
+        client.publish_tick(s, [names[j] for j in order], walk.q[i][order], walk.qd[i][order],
+                            walk.qdd[i][order], walk.phase[i], walk.pelvis_in_world[i])
+    wait_for(lambda: all(client.count(t) == len(idx) for t in client.received), 30.0,
+             f"{len(idx)} answers on every output\n{node.log()}")
+    for k, s in enumerate(stamps):
+        cmd = client.get("/archie/joint_command", s)[1]
+        assert list(cmd.name) == names
+        np.testing.assert_allclose(cmd.effort, ref.tau_nm[k], rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(cmd.position, walk.q[idx[k]])
+        np.testing.assert_array_equal(cmd.velocity, walk.qd[idx[k]])
+        for leg_i, leg in enumerate(("left", "right")):
+            w = client.get(f"/dynamics/{leg}_foot_wrench", s)[1]
+            assert w.header.frame_id == f"{leg}_sole"
+            got = [w.wrench.force.x, w.wrench.force.y, w.wrench.force.z,
+                   w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z]
+            np.testing.assert_allclose(got, ref.foot_wrench[k, leg_i], rtol=0, atol=1e-9)
+        zmp = client.get("/dynamics/zmp", s)[1]
+        assert zmp.header.frame_id == "world"
+        np.testing.assert_allclose([zmp.point.x, zmp.point.y, zmp.point.z], ref.zmp_m[k], rtol=0, atol=1e-9)
+        diag = client.get("/dynamics/admissibility", s)[1]
+        values = {kv.key: kv.value for kv in diag.status[0].values}
+        assert float(values["zmp_margin_m"]) == pytest.approx(ref.zmp_margin_m[k], abs=1e-12)
+        assert values["admissible"] == "true" and diag.status[0].level == DiagnosticStatus.OK
+    assert np.abs(ref.tau_nm).max() > 1.0
+    assert set(walk.phase[idx]) == {"double_support", "left_stance"}
+
+
+def test_bad_input_is_dropped_and_the_node_keeps_running(model, running):
+    node, client = running
+    names = list(model.joint_names)
+    q = model.nominal_joint_positions_rad()
+    z = np.zeros(10)
+    pose = np.eye(4)
+    pose[2, 3] = model.nominal_pelvis_height_m
+    nan_q = q.copy()
+    nan_q[3] = math.nan
+    bad = {
+        1 * DT_NS: dict(q=nan_q),
+        2 * DT_NS: dict(names=names[:-1] + ["left_elbow"]),
+        3 * DT_NS: dict(phase="flying"),
+        4 * DT_NS: dict(q=q[:9]),
+    }
+    for stamp, override in bad.items():
+        args = dict(names=names, q=q, qd=z, qdd=z, phase="double_support") | override
+        client.publish_tick(stamp, args["names"], args["q"], args["qd"], args["qdd"], args["phase"], pose)
+    bad_pose = client.pelvis_msg(5 * DT_NS, pose)
+    bad_pose.pose.orientation.w = 0.0
+    client.pub_traj.publish(client.trajectory_msg(5 * DT_NS, names, q, z, z))
+    client.pub_phase.publish(client.header(5 * DT_NS, "double_support"))
+    client.pub_pelvis.publish(bad_pose)
+    good = 6 * DT_NS
+    client.publish_tick(good, names, q, z, z, "double_support", pose)
+    wait_for(lambda: client.get("/archie/joint_command", good) is not None, 30.0, f"the good command\n{node.log()}")
+    assert client.count() == 1, "a bad tick got a command"
+    cmd = client.get("/archie/joint_command", good)[1]
+    assert np.all(np.isfinite(cmd.effort)) and np.abs(cmd.effort).max() > 0.1
+    assert node.proc.poll() is None
+    log = node.log()
+    for needle in ("non-finite value for ['left_ankle_pitch']", "unknown ['left_elbow']", "unknown phase 'flying'",
+                   "9 values for 10 joint names", "quaternion is not unit"):
+        assert needle in log, needle
+    # the other parts of the bad ticks arrived after them and were dropped too, never answered
+    assert "another part of that tick was bad" in log
+
+
+def test_incomplete_tick_is_dropped_when_a_newer_one_completes(model, running):
+    node, client = running
+    names = list(model.joint_names)
+    q, z = model.nominal_joint_positions_rad(), np.zeros(10)
+    pose = np.eye(4)
+    pose[2, 3] = model.nominal_pelvis_height_m
+    client.pub_traj.publish(client.trajectory_msg(DT_NS, names, q, z, z))  # no phase, no pelvis
+    client.publish_tick(2 * DT_NS, names, q, z, z, "left_stance", pose)
+    wait_for(lambda: client.get("/archie/joint_command", 2 * DT_NS) is not None, 30.0, "the complete tick's command")
+    wait_for(lambda: "dropping incomplete reference stamped 5000000 ns (missing phase, pelvis)" in node.log(),
+             10.0, "the stale warning")
+    assert client.get("/archie/joint_command", DT_NS) is None
+
+
+@pytest.mark.parametrize("param", ["friction_coefficient:=-0.5", "double_support_root:=middle",
+                                   "distribution_method:=magic", "buffer_size:=0"])
+def test_out_of_range_parameter_refuses_to_start(param):
+    proc = subprocess.run([str(VENV_BIN / "torque_node"), "--ros-args", "-p", param], env=ros_env(),
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode != 0
+    assert param.split(":=")[0] in proc.stdout + proc.stderr
