@@ -1,0 +1,109 @@
+"""Admissibility monitor, support-polygon geometry, reference pairing and parameter checks."""
+import numpy as np
+import pytest
+from archie_description.model import load_model
+from archie_dynamics import admissibility as adm
+from archie_dynamics.pairing import ReferenceBuffer
+from archie_dynamics.params import PARAMETERS, validate
+from archie_dynamics.solver import InverseDynamics
+from archie_dynamics.synthetic import joints_from_task
+
+pytestmark = pytest.mark.timeout(60)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+def test_polygon_signed_distance():
+    square = adm.convex_hull(np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]], dtype=float))
+    assert len(square) == 4
+    assert adm.signed_distance_to_polygon(np.array([0.5, 0.5]), square) == pytest.approx(0.5)
+    assert adm.signed_distance_to_polygon(np.array([0.9, 0.5]), square) == pytest.approx(0.1)
+    assert adm.signed_distance_to_polygon(np.array([2.0, 0.5]), square) == pytest.approx(-1.0)
+    assert adm.signed_distance_to_polygon(np.array([2.0, 2.0]), square) == pytest.approx(-np.sqrt(2))
+    m = adm.rectangle_margin(np.array([[0, 0, 0], [0.08, 0, 0], [0.1, 0, 0], [0.1, 0.06, 0]]), 0.18, 0.10)
+    np.testing.assert_allclose(m, [0.05, 0.01, -0.01, -np.sqrt(2) * 0.01], atol=1e-15)
+    np.testing.assert_allclose(adm.friction_ratio(np.array([[3.0, 4.0, 10.0, 0, 0, 0], [1.0, 0, -1.0, 0, 0, 0]])),
+                               [0.5, np.inf])
+
+
+def standing(model, pelvis_xy, soles=None):
+    soles = soles or model.nominal_sole_positions_in_world_m()
+    pelvis = np.array([pelvis_xy[0], pelvis_xy[1], model.nominal_pelvis_height_m - 0.02])
+    return joints_from_task(model, pelvis, soles)
+
+
+def test_static_double_support_polygon_margin(model):
+    """Feet side by side: the hull spans both soles; a CoM in the gap is admissible, its margin
+    the distance to the nearest hull edge."""
+    dyn = InverseDynamics(model)
+    q = standing(model, [0.0, -0.025])
+    res = dyn.sample(q, np.zeros(10), np.zeros(10), "double_support")
+    zmp = res.zmp_m[0]  # left sole frame; hull x in [-0.09, 0.09], y in [-0.19, 0.05]
+    expected = min(0.09 - abs(zmp[0]), 0.05 - zmp[1], zmp[1] + 0.19)
+    assert res.zmp_margin_m[0] == pytest.approx(expected, abs=1e-12)
+    assert res.admissible[0] and 0 < res.root_share[0] < 1
+    assert res.min_normal_force_n[0] == pytest.approx(min(res.foot_wrench[0, :, 2]))
+    # the same posture in single support on the left foot: the ZMP is outside the left sole
+    single = dyn.sample(q, np.zeros(10), np.zeros(10), "left_stance")
+    assert single.zmp_margin_m[0] < 0 and not single.admissible[0]
+
+
+def test_violations_are_reported(model):
+    dyn = InverseDynamics(model, friction_coefficient=0.3)
+    q = standing(model, [0.0, 0.045])  # CoM near the left sole centre
+    z = np.zeros(10)
+    ok = dyn.sample(q, z, z, "left_stance")
+    assert ok.admissible[0] and ok.zmp_margin_m[0] > 0.03
+    # knees extending fast upward and the hips/ankles pitching: lateral/forward push
+    hard = np.zeros(10)
+    hard[model.leg_joint_indices("left")] = [0, -60.0, 0, 60.0, 0]
+    slip = dyn.sample(q, z, hard, "left_stance")
+    assert slip.friction_ratio[0] > 0.3 and not slip.admissible[0]
+    # the pelvis falling faster than gravity: the ground would have to pull
+    fall = np.zeros(10)
+    fall[model.leg_joint_indices("left")] = [0, -200.0, 400.0, -200.0, 0]
+    lift = dyn.sample(q, z, fall, "left_stance")
+    assert lift.min_normal_force_n[0] < 0 and not lift.admissible[0]
+    assert np.isnan(lift.zmp_m[0]).all() and lift.zmp_margin_m[0] == -np.inf
+    batch = dyn.batch(np.stack([q] * 3), np.zeros((3, 10)), np.stack([z, hard, fall]), "left_stance")
+    assert batch.worst_zmp_margin_m == -np.inf
+    np.testing.assert_array_equal(batch.admissible, [True, False, False])
+
+
+def test_reference_pairing():
+    buf = ReferenceBuffer(capacity=2)
+    assert buf.offer(10, "trajectory", "t10") == (None, [])
+    assert buf.offer(10, "phase", "p10") == (None, [])
+    buf.offer(5, "trajectory", "t5")  # older, never completed
+    tick, warnings = buf.offer(10, "pelvis", "x10")
+    assert tick == {"trajectory": "t10", "phase": "p10", "pelvis": "x10"}
+    assert warnings == ["dropping incomplete reference stamped 5 ns (missing phase, pelvis): a newer tick completed"]
+    tick, warnings = buf.offer(7, "phase", "late")
+    assert tick is None and "stale" in warnings[0]
+    for s in (20, 30, 40):
+        tick, warnings = buf.offer(s, "phase", "p")
+    assert "dropping incomplete reference stamped 20 ns" in warnings[0] and sorted(buf.pending) == [30, 40]
+    buf.reject(30)
+    tick, warnings = buf.offer(30, "pelvis", "x")
+    assert tick is None and "another part of that tick was bad" in warnings[0]
+
+
+def test_parameter_validation():
+    defaults = {name: default for name, default, _ in PARAMETERS}
+    cfg = validate(defaults)
+    assert cfg.friction_coefficient == 0.6 and cfg.double_support_root == "left"
+    for name, bad in (("friction_coefficient", 0.0), ("friction_coefficient", float("nan")),
+                      ("distribution_method", "qp"), ("double_support_root", "both"), ("buffer_size", 0)):
+        with pytest.raises(ValueError, match=f"parameter {name}"):
+            validate(defaults | {name: bad})
+
+
+def test_config_file_holds_the_declared_defaults():
+    from pathlib import Path
+    import yaml
+    path = Path(__file__).parents[1] / "ros2_ws/src/archie_dynamics/config/torque_node.yaml"
+    values = yaml.safe_load(path.read_text())["torque_node"]["ros__parameters"]
+    assert values == {name: default for name, default, _ in PARAMETERS}
