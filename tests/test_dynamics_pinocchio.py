@@ -59,12 +59,13 @@ def test_random_single_support_matches_pinocchio(model, dyn, ref, stance):
     assert np.abs(res.tau_nm).max() > 1.0
 
 
-@pytest.mark.parametrize("stance", ["left", "right"])
-def test_per_sample_equals_batch(model, dyn, stance):
+@pytest.mark.parametrize("phase", ["left_stance", "right_stance", "double_support"])
+def test_per_sample_equals_batch(model, dyn, phase):
+    """sample() runs the plain-float recursion, batch() the vectorised one."""
     q, qd, qdd = random_motion(model, 20, seed=3)
-    res = dyn.batch(q, qd, qdd, f"{stance}_stance")
+    res = dyn.batch(q, qd, qdd, phase)
     for k in range(20):
-        one = dyn.sample(q[k], qd[k], qdd[k], f"{stance}_stance")
+        one = dyn.sample(q[k], qd[k], qdd[k], phase)
         np.testing.assert_allclose(one.tau_nm[0], res.tau_nm[k], rtol=0, atol=1e-12)
         np.testing.assert_allclose(one.foot_wrench[0], res.foot_wrench[k], rtol=0, atol=1e-12)
 

@@ -20,13 +20,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from .newton_euler import cross
+
 EPS_FORCE_N = 1e-9
 
 
 def shift_moment(wrench: np.ndarray, new_origin_in_old_m: np.ndarray) -> np.ndarray:
     """Same wrench about a new origin (same axes): n' = n - r x f."""
     out = np.array(wrench, dtype=float, copy=True)
-    out[..., 3:] = wrench[..., 3:] - np.cross(new_origin_in_old_m, wrench[..., :3])
+    out[..., 3:] = wrench[..., 3:] - cross(new_origin_in_old_m, wrench[..., :3])
     return out
 
 
@@ -35,7 +37,7 @@ def wrench_to_parent(wrench_in_child: np.ndarray, rot_child_in_parent: np.ndarra
     """Wrench at the child origin (child axes) -> at the parent origin (parent axes)."""
     f = np.einsum("...ij,...j->...i", rot_child_in_parent, wrench_in_child[..., :3])
     n = np.einsum("...ij,...j->...i", rot_child_in_parent, wrench_in_child[..., 3:])
-    return np.concatenate([f, n + np.cross(origin_child_in_parent_m, f)], axis=-1)
+    return np.concatenate([f, n + cross(origin_child_in_parent_m, f)], axis=-1)
 
 
 def wrench_to_child(wrench_in_parent: np.ndarray, rot_child_in_parent: np.ndarray,
@@ -111,8 +113,8 @@ def split_double_support(total_at_root: np.ndarray, other_rot_in_root: np.ndarra
     f_o = (1 - alpha)[:, None] * force
     zhat = np.zeros((n, 3))
     zhat[:, 2] = 1.0
-    root = np.concatenate([f_r, np.cross(cop_r, f_r) + (alpha * tau_z)[:, None] * zhat], axis=1)
-    other_at_o = np.concatenate([f_o, np.cross(cop_o - other_origin_in_root_m, f_o)
+    root = np.concatenate([f_r, cross(cop_r, f_r) + (alpha * tau_z)[:, None] * zhat], axis=1)
+    other_at_o = np.concatenate([f_o, cross(cop_o - other_origin_in_root_m, f_o)
                                  + ((1 - alpha) * tau_z)[:, None] * zhat], axis=1)
     rt = np.swapaxes(other_rot_in_root, 1, 2)
     other = np.concatenate([np.einsum("nij,nj->ni", rt, other_at_o[:, :3]),

@@ -37,6 +37,15 @@ def rotations(theta: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     return r
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for (N,3) stacks (np.cross is slow on small arrays)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
 def _rt(r: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R^T v for stacks (N,3,3), (N,3)."""
     return np.einsum("nji,nj->ni", r, v)
@@ -82,14 +91,14 @@ def forward(chain: DHChain, theta: np.ndarray, dtheta: np.ndarray, ddtheta: np.n
         zqq = np.zeros((n, 3))
         zqq[:, 2] = ddtheta[:, i]
         w_i = _rt(Ri, w_prev + zq)                                            # (3)
-        dw_i = _rt(Ri, dw_prev + zqq + np.cross(w_prev, zq))                  # (4)
+        dw_i = _rt(Ri, dw_prev + zqq + cross(w_prev, zq))                  # (4)
         p = chain.p_star_m[i]
-        dv_i = np.cross(dw_i, p) + np.cross(w_i, np.cross(w_i, p)) + _rt(Ri, dv_prev)  # (5)
+        dv_i = cross(dw_i, p) + cross(w_i, cross(w_i, p)) + _rt(Ri, dv_prev)  # (5)
         s = chain.com_in_frame_m[i]
-        da_i = np.cross(dw_i, s) + np.cross(w_i, np.cross(w_i, s)) + dv_i    # (6)
+        da_i = cross(dw_i, s) + cross(w_i, cross(w_i, s)) + dv_i    # (6)
         inertia = chain.inertia_at_com_kgm2[i]
         F[:, i] = chain.mass_kg[i] * da_i                                      # (7)
-        Nm[:, i] = dw_i @ inertia.T + np.cross(w_i, w_i @ inertia.T)           # (8)
+        Nm[:, i] = dw_i @ inertia.T + cross(w_i, w_i @ inertia.T)           # (8)
         w[:, i], dw[:, i], dv[:, i] = w_i, dw_i, dv_i
         rot_in_sole[:, i + 1] = rot_in_sole[:, i] @ Ri
         origin[:, i + 1] = origin[:, i] + _r(rot_in_sole[:, i + 1], np.broadcast_to(p, (n, 3)))
@@ -111,7 +120,7 @@ def backward(chain: DHChain, fwd: ForwardResult, tip_force_in_frame10: np.ndarra
         p, s = chain.p_star_m[i], chain.com_in_frame_m[i]
         rf = _r(R_next, f_next)
         f_i = rf + fwd.F[:, i]
-        n_i = _r(R_next, n_next) + np.cross(p, rf) + np.cross(p + s, fwd.F[:, i]) + fwd.Nm[:, i]
+        n_i = _r(R_next, n_next) + cross(p, rf) + cross(p + s, fwd.F[:, i]) + fwd.Nm[:, i]
         tau[:, i] = n_i @ chain.axis_in_frame[i]
         f[:, i], nm[:, i] = f_i, n_i
         f_next, n_next, R_next = f_i, n_i, fwd.R[:, i]
@@ -124,8 +133,8 @@ def ground_wrench_on_stance_sole(chain: DHChain, fwd: ForwardResult, f: np.ndarr
     stance foot (link 0, at rest): what joint 1 transmits plus the foot's own weight."""
     rot = fwd.rot_in_sole[:, 1]                      # frame 1 -> sole
     force = _r(rot, f[:, 0])                         # link 0 pushes link 1 with f_1
-    moment = _r(rot, nm[:, 0]) + np.cross(chain.base_in_sole[:3, 3], force)  # n_1 is about origin 0
+    moment = _r(rot, nm[:, 0]) + cross(chain.base_in_sole[:3, 3], force)  # n_1 is about origin 0
     weight = -chain.foot0_mass_kg * np.asarray(gravity_in_sole_m_s2)
     force = force + weight
-    moment = moment + np.cross(chain.foot0_com_in_sole_m, weight)
+    moment = moment + cross(chain.foot0_com_in_sole_m, weight)
     return np.concatenate([force, moment], axis=1)

@@ -17,6 +17,7 @@ from . import admissibility as adm
 from .chain import STANCES, build_chain
 from .contact import split_double_support, wrench_to_parent, zmp_on_ground
 from .newton_euler import backward, forward, ground_wrench_on_stance_sole
+from .recursion_scalar import ScalarChain, frame_arrays
 
 PHASES = ("left_stance", "right_stance", "double_support")
 DISTRIBUTION_METHODS = ("zmp_ratio",)
@@ -78,6 +79,7 @@ class InverseDynamics:
         self.ds_root = double_support_root
         self.method = distribution_method
         self.chains = {s: build_chain(model, s) for s in STANCES}
+        self.scalar_chains = {s: ScalarChain(c) for s, c in self.chains.items()}
         self.gravity_in_sole = np.array([0.0, 0.0, -model.gravity_m_s2])
         self.sole = (model.sole_length_m, model.sole_width_m)
 
@@ -91,14 +93,19 @@ class InverseDynamics:
         raise ValueError(f"unknown support phase {phase!r}; expected one of {PHASES}")
 
     def sample(self, q, qd, qdd, phase: str, pelvis_in_world=None) -> DynamicsResult:
-        """One sample (10,) arrays: the same computation as `batch` with N = 1."""
+        """One sample ((10,) arrays), the recursion in plain floats (recursion_scalar): the
+        same results as `batch` with N = 1, to rounding."""
         pose = None if pelvis_in_world is None else np.asarray(pelvis_in_world, dtype=float)[None]
-        return self.batch(np.asarray(q, float)[None], np.asarray(qd, float)[None],
-                          np.asarray(qdd, float)[None], [phase], pose)
+        return self._run(np.asarray(q, float)[None], np.asarray(qd, float)[None],
+                         np.asarray(qdd, float)[None], [phase], pose, scalar=True)
 
     def batch(self, q, qd, qdd, phase, pelvis_in_world=None) -> DynamicsResult:
         """N samples: q, qd, qdd (N,10) model order (rad, rad/s, rad/s^2); phase: one string or
-        N strings; pelvis_in_world: optional (N,4,4) to report the ZMP in `world`."""
+        N strings; pelvis_in_world: optional (N,4,4) to report the ZMP in `world`. The
+        recursion runs vectorised over the samples (newton_euler)."""
+        return self._run(q, qd, qdd, phase, pelvis_in_world, scalar=False)
+
+    def _run(self, q, qd, qdd, phase, pelvis_in_world, scalar: bool) -> DynamicsResult:
         q, qd, qdd = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
         n = q.shape[0]
         if q.shape != (n, 10) or qd.shape != (n, 10) or qdd.shape != (n, 10):
@@ -113,18 +120,37 @@ class InverseDynamics:
         for root in STANCES:
             idx = np.nonzero(roots == root)[0]
             if idx.size:
-                self._solve_root(root, idx, q[idx], qd[idx], qdd[idx], double[idx], out)
+                self._solve_root(root, idx, q[idx], qd[idx], qdd[idx], double[idx], out, scalar)
         return self._finish(q, roots, double, out, pelvis_in_world)
 
-    def _solve_root(self, root, idx, q, qd, qdd, double, out):
+    def _solve_root(self, root, idx, q, qd, qdd, double, out, scalar):
         chain = self.chains[root]
         g = self.gravity_in_sole
-        fwd = forward(chain, chain.dh_angles(q), chain.dh_rates(qd), chain.dh_rates(qdd), g)
-        tau, f, nm = backward(chain, fwd)
-        total = ground_wrench_on_stance_sole(chain, fwd, f, nm, g)
+        theta, dtheta, ddtheta = chain.dh_angles(q), chain.dh_rates(qd), chain.dh_rates(qdd)
+        if scalar:
+            sc = self.scalar_chains[root]
+            g_list = tuple(float(v) for v in g)
+            state = sc.forward(theta[0].tolist(), dtheta[0].tolist(), ddtheta[0].tolist(), g_list)
+            rot_in_sole, origin_in_sole = (a[None] for a in frame_arrays(state))
+
+            def solve(tip=None):
+                if tip is None:
+                    tau_s, wrench = sc.backward(state, g_list)
+                else:
+                    tau_s, wrench = sc.backward(state, g_list, tuple(tip[0, :3].tolist()), tuple(tip[0, 3:].tolist()))
+                return np.array([tau_s]), np.array([wrench])
+        else:
+            fwd = forward(chain, theta, dtheta, ddtheta, g)
+            rot_in_sole, origin_in_sole = fwd.rot_in_sole, fwd.origin_in_sole_m
+
+            def solve(tip=None):
+                tau_v, f, nm = backward(chain, fwd, None if tip is None else tip[:, :3],
+                                        None if tip is None else tip[:, 3:])
+                return tau_v, ground_wrench_on_stance_sole(chain, fwd, f, nm, g)
+        tau, total = solve()
         tool = chain.tool_in_frame10
-        other_rot = fwd.rot_in_sole[:, 10] @ tool[:3, :3]
-        other_pos = fwd.origin_in_sole_m[:, 10] + np.einsum("nij,j->ni", fwd.rot_in_sole[:, 10], tool[:3, 3])
+        other_rot = rot_in_sole[:, 10] @ tool[:3, :3]
+        other_pos = origin_in_sole[:, 10] + np.einsum("nij,j->ni", rot_in_sole[:, 10], tool[:3, 3])
         root_w, other_w = total, np.zeros_like(total)
         share = np.ones(len(idx))
         if np.any(double):
@@ -134,15 +160,14 @@ class InverseDynamics:
             other_w[ds] = o_w
             share[ds] = alpha
             tip = wrench_to_parent(other_w, tool[:3, :3], tool[:3, 3])  # other sole -> frame 10 origin
-            tau, f, nm = backward(chain, fwd, tip[:, :3], tip[:, 3:])
-            root_w = ground_wrench_on_stance_sole(chain, fwd, f, nm, g)
+            tau, root_w = solve(tip)
         out["tau"][idx] = chain.to_model_order(tau)
         out["wrench"][idx, LEG_INDEX[root]] = root_w
         out["wrench"][idx, LEG_INDEX[chain.swing]] = other_w
         out["zmp"][idx] = zmp_on_ground(total)
         out["share"][idx] = share
         out["other"][idx] = _homogeneous(other_rot, other_pos)
-        out["pelvis"][idx] = _homogeneous(fwd.rot_in_sole[:, 5], fwd.origin_in_sole_m[:, 5]) @ chain.pelvis_in_frame5
+        out["pelvis"][idx] = _homogeneous(rot_in_sole[:, 5], origin_in_sole[:, 5]) @ chain.pelvis_in_frame5
 
     def _finish(self, q, roots, double, out, pelvis_in_world) -> DynamicsResult:
         n = q.shape[0]

@@ -110,7 +110,7 @@ def shift_and_step(model: ArchieModel, dt_s: float = 0.005, step_m: float = 0.10
     The pelvis shifts over the left sole, the right foot steps `step_m` forward, the pelvis
     shifts over the right sole, the left foot lifts and sets down in place. The pelvis
     targets put the static CoM over each sole centre, so the ZMP enters the next stance sole
-    before the foot lifts.
+    before the foot lifts; the pelvis shifts overlap the switches (the body is moving there).
     """
     sole0 = model.nominal_sole_positions_in_world_m()
     z = model.nominal_pelvis_height_m - pelvis_drop_m
@@ -121,8 +121,9 @@ def shift_and_step(model: ArchieModel, dt_s: float = 0.005, step_m: float = 0.10
     com_offset = _static_com_offset(model, z)
     over_left = sole0["left"][:2] - com_offset
     over_right = right_landing[:2] - com_offset
-    pelvis_xy = smooth_path([0.0, t1, t2, t3, t4, t_end],
-                             [[0.0, 0.0], over_left, over_left, over_right, over_right, over_right])
+    lead = 0.25 * swing_s  # the pelvis is still moving at every phase switch
+    pelvis_xy = smooth_path([0.0, t1 + lead, t2 - lead, t3 + lead, t4 - lead, t_end + 0.5],
+                            [[0.0, 0.0], over_left, over_left, over_right, over_right, (over_left + over_right) / 2])
     right_x = smooth_path([0.0, t1, t2, t_end], [[sole0["right"][0]], [sole0["right"][0]],
                                                   [right_landing[0]], [right_landing[0]]])
 
