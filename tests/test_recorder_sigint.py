@@ -99,7 +99,7 @@ def publisher(domain, monkeypatch):
 
 def start_recorder(bag: Path, domain: int, tmp_path: Path, *extra: str) -> NodeProcess:
     topics = "[" + ",".join(f"'{t}'" for t in TOPICS) + "]"
-    args = ["--ros-args", "-p", f"bag_path:={bag}", "-p", f"topics:={topics}", *extra]
+    args = ["--ros-args", "-p", f"output_dir:={bag}", "-p", f"topics:={topics}", *extra]
     return NodeProcess("recorder_node", args, env=ros_env(domain), log_dir=tmp_path)
 
 
@@ -243,7 +243,7 @@ def test_sigint_mid_stream_leaves_readable_complete_prefix(tmp_path, domain, pub
 ])
 def test_bad_parameters_refuse_to_start(tmp_path, domain, extra, needle):
     bag = tmp_path / "bag"
-    with NodeProcess("recorder_node", ["--ros-args", "-p", f"bag_path:={bag}", *extra],
+    with NodeProcess("recorder_node", ["--ros-args", "-p", f"output_dir:={bag}", *extra],
                      env=ros_env(domain), log_dir=tmp_path) as proc:
         proc.proc.wait(30)
     assert proc.proc.returncode != 0
@@ -255,7 +255,7 @@ def test_bad_parameters_refuse_to_start(tmp_path, domain, extra, needle):
 def test_existing_bag_path_refused(tmp_path, domain):
     bag = tmp_path / "bag"
     bag.mkdir()
-    with NodeProcess("recorder_node", ["--ros-args", "-p", f"bag_path:={bag}"],
+    with NodeProcess("recorder_node", ["--ros-args", "-p", f"output_dir:={bag}"],
                      env=ros_env(domain), log_dir=tmp_path) as proc:
         proc.proc.wait(30)
     assert proc.proc.returncode != 0

@@ -20,7 +20,7 @@ from .bag_writer import STORAGES, BagWriteError
 
 PARAMS = [
     ("topics", list(SUITE_TOPICS), "topics to record: '/name' (suite topic) or '/name:pkg/msg/Type'"),
-    ("bag_path", "", "output bag directory (must not exist); '' = ./archie_bag_<date>_<time>"),
+    ("output_dir", "", "bag directory to create (must not exist); empty = ./archie_bag_<date>_<time>"),
     ("storage", "mcap", "storage plugin: mcap or sqlite3"),
     ("drain_timeout_s", 2.0, "at shutdown, wall seconds to keep taking pending messages (0..30)"),
 ]
@@ -86,7 +86,7 @@ def _make_node():
                 if not 0.0 <= float(p["drain_timeout_s"]) <= 30.0:
                     raise ValueError(f"parameter drain_timeout_s: {p['drain_timeout_s']} outside 0..30")
                 classes = {t: message_class(m) for t, m in topics.items()}
-                path = p["bag_path"] or datetime.now().strftime("archie_bag_%Y%m%d_%H%M%S")
+                path = p["output_dir"] or datetime.now().strftime("archie_bag_%Y%m%d_%H%M%S")
                 self.recorder = Recorder(Path(path), topics, p["storage"],
                                          offered_qos=lambda t: offered_profiles(self, t))
             except (ValueError, BagWriteError) as exc:

@@ -23,7 +23,7 @@ recorder_node:
       - /sim/pelvis_odometry
       - /sim/status
       - /robot_description
-    bag_path: ""
+    output_dir: ""
     storage: mcap
     drain_timeout_s: 2.0
     use_sim_time: true

@@ -1,0 +1,323 @@
+"""analyze_bag: one bag in, figures + CSVs + summary.json + report.md out (ROS-free)."""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..bag_reader import BagError, open_bag
+from ..bag_topics import SUITE_TOPICS
+from .kinematics import LEGS, PinocchioRobot
+from .series import (absmax, joint_matrix, match_stamps, odometry_pose, point_xyz, pose_stamped, rms, take,
+                     unique_by_stamp, wrench6)
+from .support import contact_intervals, convex_hull, signed_margin, sole_corners_xy
+from .tables import export_csv, read_tables
+from .torques import recompute_torques
+
+# Topics the analysis cannot do without (each feeds a figure and a summary field).
+REQUIRED_TOPICS = ("/joint_states", "/gait/joint_reference", "/archie/joint_command", "/sim/pelvis_odometry",
+                   "/sim/left_foot_wrench", "/sim/right_foot_wrench", "/sim/zmp", "/gait/zmp_reference",
+                   "/dynamics/zmp")
+DEFAULT_MARGIN_BOUND_M = 0.02
+CONTACT_FORCE_FRACTION = 0.05     # a foot supports when Fz > 5 % of the robot's weight
+
+
+@dataclass
+class Run:
+    """Everything aligned on the /joint_states ticks (index k)."""
+
+    joint_names: tuple
+    stamps_ns: np.ndarray
+    t_s: np.ndarray
+    dt_s: float
+    q: np.ndarray
+    qd: np.ndarray
+    tau_applied: np.ndarray
+    q_ref: np.ndarray
+    tau_ff: np.ndarray
+    tau_pin: np.ndarray
+    base_residual: np.ndarray
+    pelvis_pos: np.ndarray
+    pelvis_quat: np.ndarray
+    pelvis_ref_pos: np.ndarray
+    com_meas: np.ndarray
+    com_ref: np.ndarray
+    wrench: dict
+    in_contact: dict
+    sole_pose: dict
+    zmp: dict                    # source -> (N, 3)
+    margin: dict                 # source -> (N,)
+    polygons: list = field(default_factory=list)   # (k, hull) at support changes
+    status: dict = field(default_factory=dict)
+    phase: list = field(default_factory=list)
+
+
+def _check_topics(bag, allow_missing: bool) -> list[str]:
+    warnings = []
+    present = {t: m for t, m in SUITE_TOPICS.items() if t in bag.topics}
+    bag.require(present)                        # wrong/unknown types of suite topics
+    missing = [t for t in REQUIRED_TOPICS if t not in bag.topics or bag.topics[t].count == 0]
+    if missing and not allow_missing:
+        raise BagError(f"bag {bag.path}: missing topics needed by the analysis: {', '.join(missing)} "
+                       "(use --allow-missing for a partial analysis)")
+    if "/joint_states" in missing:
+        raise BagError(f"bag {bag.path}: no /joint_states messages: nothing to analyse")
+    if missing:
+        warnings.append(f"missing topics (their figures and numbers are left out): {', '.join(missing)}")
+    return warnings
+
+
+def _aligned(tables, topic, stamps_ns, tol_ns, getter):
+    """getter(table) on `topic`, aligned to stamps_ns (NaN rows where no sample within tol)."""
+    tab = tables.get(topic)
+    if tab is None or tab.n == 0:
+        return None
+    vals = getter(tab)
+    vals = vals if isinstance(vals, tuple) else (vals,)
+    s, *vals = unique_by_stamp(tab.stamps_ns(), *vals)
+    idx = match_stamps(stamps_ns, s, tol_ns)
+    out = tuple(take(v, idx) for v in vals)
+    return out if len(out) > 1 else out[0]
+
+
+def _status(tables) -> dict:
+    """fell / real-time factor / missed commands from /sim/status (DiagnosticArray)."""
+    tab = tables.get("/sim/status")
+    res = {"fell": None, "fall_time_ns": None, "real_time_factor": None, "missed_commands": None,
+           "fall_message": ""}
+    if tab is None or tab.n == 0:
+        return res
+    stamps = tab.stamps_ns()
+    fell = np.zeros(tab.n, dtype=bool)
+    for key in tab.num:
+        low = key.lower()
+        col = tab.column(key)
+        if low.endswith((".fallen", ".fell", ".has_fallen")):
+            fell |= np.nan_to_num(col) > 0.5
+        elif "real_time_factor" in low:
+            good = np.isfinite(col)
+            if good.any():
+                res["real_time_factor"] = float(col[good][-1])
+        elif "missed_command" in low:
+            good = np.isfinite(col)
+            if good.any():
+                res["missed_commands"] = int(np.nanmax(col))
+    for key in tab.text:
+        if key.endswith(".message"):
+            msgs = tab.text_column(key)
+            levels = tab.column(key[: -len(".message")] + ".level") if tab.has(key[: -len(".message")] + ".level") \
+                else np.zeros(tab.n)
+            for i, m in enumerate(msgs):
+                if levels[i] >= 2 and ("fall" in m.lower() or "fell" in m.lower()):
+                    fell[i] = True
+                    res["fall_message"] = res["fall_message"] or m
+    res["fell"] = bool(fell.any())
+    if fell.any():
+        res["fall_time_ns"] = int(stamps[np.argmax(fell)])
+    return res
+
+
+def build_run(tables, robot: PinocchioRobot, contact_force_n: float) -> Run:
+    model = robot.model
+    names = model.joint_names
+    js = tables["/joint_states"]
+    stamps, q, qd, tau = unique_by_stamp(js.stamps_ns(), joint_matrix(js, "position", names),
+                                         joint_matrix(js, "velocity", names), joint_matrix(js, "effort", names))
+    n = len(stamps)
+    dt_ns = int(np.median(np.diff(stamps))) if n > 1 else 5_000_000
+    dt_s = dt_ns * 1e-9
+    tol = dt_ns // 2
+    nan_j = np.full((n, len(names)), np.nan)
+    nan3 = np.full((n, 3), np.nan)
+
+    q_ref = _aligned(tables, "/gait/joint_reference", stamps, tol, lambda t: joint_matrix(t, "position", names))
+    tau_ff = _aligned(tables, "/archie/joint_command", stamps, tol, lambda t: joint_matrix(t, "effort", names))
+    odom = _aligned(tables, "/sim/pelvis_odometry", stamps, tol, odometry_pose)
+    pelvis_pos, pelvis_quat = odom if odom is not None else (nan3, np.full((n, 4), np.nan))
+    pref = _aligned(tables, "/gait/pelvis_reference", stamps, tol, lambda t: pose_stamped(t)[0])
+    wrench = {}
+    for leg in LEGS:
+        w = _aligned(tables, f"/sim/{leg}_foot_wrench", stamps, tol, wrench6)
+        wrench[leg] = w if w is not None else np.full((n, 6), np.nan)
+    zmp = {}
+    for src, topic in (("planned", "/gait/zmp_reference"), ("dynamics", "/dynamics/zmp"), ("measured", "/sim/zmp")):
+        z = _aligned(tables, topic, stamps, tol, point_xyz)
+        if z is not None:
+            zmp[src] = z
+    com_ref = _aligned(tables, "/gait/com_reference", stamps, tol, point_xyz)
+    phase = []
+    if "/gait/support_phase" in tables and tables["/gait/support_phase"].n:
+        tab = tables["/gait/support_phase"]
+        idx = match_stamps(stamps, np.asarray(tab.stamps_ns()), tol) if np.all(np.diff(tab.stamps_ns()) >= 0) else None
+        if idx is not None:
+            frames = tab.text_column("frame_id")
+            phase = [frames[i] if i >= 0 else "" for i in idx]
+
+    tau_pin, residual = recompute_torques(robot, dt_s, q, qd, pelvis_pos, pelvis_quat, wrench)
+
+    # forward kinematics of the measured state: soles, CoM
+    sole_pose = {leg: (np.full((n, 3, 3), np.nan), np.full((n, 3), np.nan)) for leg in LEGS}
+    com = nan3.copy()
+    for k in range(n):
+        if not (np.all(np.isfinite(pelvis_pos[k])) and np.all(np.isfinite(pelvis_quat[k])) and np.any(pelvis_quat[k])
+                and np.all(np.isfinite(q[k]))):
+            continue
+        qc = robot.configuration(pelvis_pos[k], pelvis_quat[k], q[k])
+        for leg, (R, p) in robot.sole_poses(qc).items():
+            sole_pose[leg][0][k], sole_pose[leg][1][k] = R, p
+        com[k] = robot.com_in_world_m(qc)
+    in_contact = {leg: np.nan_to_num(wrench[leg][:, 2]) > contact_force_n for leg in LEGS}
+
+    margin = {src: np.full(n, np.nan) for src in zmp}
+    polygons = []
+    last_key = None
+    for k in range(n):
+        corners = [sole_corners_xy(sole_pose[leg][0][k], sole_pose[leg][1][k], model.sole_length_m, model.sole_width_m)
+                   for leg in LEGS if in_contact[leg][k] and np.all(np.isfinite(sole_pose[leg][1][k]))]
+        if not corners:
+            last_key = None
+            continue
+        hull = convex_hull(np.concatenate(corners))
+        key = tuple(in_contact[leg][k] for leg in LEGS)
+        if key != last_key:
+            polygons.append((k, hull))
+            last_key = key
+        for src, z in zmp.items():
+            margin[src][k] = signed_margin(z[k, :2], hull)
+
+    return Run(joint_names=names, stamps_ns=stamps, t_s=(stamps - stamps[0]) * 1e-9, dt_s=dt_s, q=q, qd=qd,
+               tau_applied=tau, q_ref=q_ref if q_ref is not None else nan_j.copy(),
+               tau_ff=tau_ff if tau_ff is not None else nan_j.copy(), tau_pin=tau_pin, base_residual=residual,
+               pelvis_pos=pelvis_pos, pelvis_quat=pelvis_quat, pelvis_ref_pos=pref if pref is not None else nan3.copy(),
+               com_meas=com, com_ref=com_ref if com_ref is not None else nan3.copy(), wrench=wrench,
+               in_contact=in_contact, sole_pose=sole_pose, zmp=zmp, margin=margin, polygons=polygons, phase=phase)
+
+
+def _per_joint(names, values) -> dict:
+    return {n: (None if not np.isfinite(v) else float(v)) for n, v in zip(names, values)}
+
+
+def _diff_stats(names, a, b) -> dict:
+    d = a - b
+    return {"rms_nm": _per_joint(names, rms(d)), "max_nm": _per_joint(names, absmax(d)),
+            "overall_rms_nm": _finite(rms(d.ravel())), "overall_max_nm": _finite(absmax(d.ravel()))}
+
+
+def _finite(x):
+    x = float(x) if np.size(x) == 1 else x
+    return None if (isinstance(x, float) and not math.isfinite(x)) else x
+
+
+def _first_last(x: np.ndarray):
+    good = np.all(np.isfinite(x), axis=1)
+    return (x[good][0], x[good][-1]) if good.any() else (None, None)
+
+
+def summarize(run: Run, bag, status: dict, margin_bound_m: float, contact_force_n: float) -> dict:
+    names = run.joint_names
+    p0, p1 = _first_last(run.pelvis_pos)
+    c0, c1 = _first_last(run.com_meas)
+    fell, fell_source = status["fell"], "/sim/status"
+    if fell is None:          # no status topic: the simulator's default thresholds on the pelvis
+        fell_source = "pelvis height < 0.35 m or tilt > 0.6 rad (no /sim/status)"
+        z = run.pelvis_pos[:, 2]
+        qz = run.pelvis_quat
+        tilt = 2 * np.arcsin(np.clip(np.hypot(qz[:, 0], qz[:, 1]), 0, 1))
+        fell = bool(np.nanmin(z) < 0.35 or np.nanmax(tilt) > 0.6) if np.isfinite(z).any() else None
+    margin_stats = {}
+    for src, m in run.margin.items():
+        good = np.isfinite(m)
+        margin_stats[src] = {
+            "worst_m": _finite(np.min(m[good])) if good.any() else None,
+            "median_m": _finite(np.median(m[good])) if good.any() else None,
+            "share_above_bound": _finite(np.mean(m[good] > margin_bound_m)) if good.any() else None,
+            "samples": int(good.sum())}
+    meas = run.margin.get("measured", np.full(len(run.t_s), np.nan))
+    any_contact = np.zeros(len(run.t_s), dtype=bool)
+    for leg in LEGS:
+        any_contact |= run.in_contact[leg]
+    zmp_dev = None
+    if "measured" in run.zmp and "planned" in run.zmp:
+        d = np.linalg.norm(run.zmp["measured"][:, :2] - run.zmp["planned"][:, :2], axis=1)
+        good = np.isfinite(d)
+        if good.any():
+            zmp_dev = {"median_m": float(np.median(d[good])), "max_m": float(np.max(d[good]))}
+    track = run.q - run.q_ref
+    ok_meas = np.isfinite(meas)
+    summary = {
+        "bag": str(bag.path), "storage": bag.storage,
+        "bag_duration_s": bag.duration_ns * 1e-9,
+        "duration_s": float(run.t_s[-1]) if len(run.t_s) else 0.0,
+        "ticks": int(len(run.t_s)), "tick_s": run.dt_s,
+        "message_counts": {t: int(i.count) for t, i in sorted(bag.topics.items())},
+        "distance_walked_m": _finite(p1[0] - p0[0]) if p0 is not None else None,
+        "pelvis_initial_m": p0.tolist() if p0 is not None else None,
+        "pelvis_final_m": p1.tolist() if p1 is not None else None,
+        "com_initial_m": c0.tolist() if c0 is not None else None,
+        "com_final_m": c1.tolist() if c1 is not None else None,
+        "fell": fell, "fell_source": fell_source,
+        "fall_time_s": (status["fall_time_ns"] - int(run.stamps_ns[0])) * 1e-9 if status["fall_time_ns"] is not None else None,
+        "fall_message": status["fall_message"],
+        "worst_zmp_margin_m": margin_stats.get("measured", {}).get("worst_m"),
+        "zmp_margin_bound_m": margin_bound_m,
+        "share_margin_above_bound": margin_stats.get("measured", {}).get("share_above_bound"),
+        "zmp_margin": margin_stats,
+        "zmp_measured_vs_planned": zmp_dev,
+        "share_without_support": float(np.mean(~any_contact)) if len(any_contact) else None,
+        "contact_force_threshold_n": contact_force_n,
+        "peak_torque_nm": _per_joint(names, absmax(run.tau_applied)),
+        "peak_feedforward_torque_nm": _per_joint(names, absmax(run.tau_ff)),
+        "feedforward_vs_applied": _diff_stats(names, run.tau_ff, run.tau_applied),
+        "pinocchio_vs_applied": _diff_stats(names, run.tau_pin, run.tau_applied),
+        "pinocchio_vs_feedforward": _diff_stats(names, run.tau_pin, run.tau_ff),
+        "base_residual_rms": {"force_n": _finite(rms(np.linalg.norm(run.base_residual[:, :3], axis=1))),
+                              "torque_nm": _finite(rms(np.linalg.norm(run.base_residual[:, 3:], axis=1)))},
+        "tracking": {"rms_rad": _per_joint(names, rms(track)), "max_rad": _per_joint(names, absmax(track)),
+                     "overall_rms_rad": _finite(rms(track.ravel())), "overall_max_rad": _finite(absmax(track.ravel()))},
+        "real_time_factor": status["real_time_factor"],
+        "missed_commands": status["missed_commands"],
+        "measured_zmp_samples_with_support": int(ok_meas.sum()),
+    }
+    return summary
+
+
+def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, contact_force_n: float | None = None,
+                progress: bool | None = None, allow_missing: bool = False, csv: bool = True,
+                figures: bool = True) -> dict:
+    """Analyse the bag at `path`; write into `out_dir`: fig*.png, zmp/com/tracking PNGs,
+    csv/<topic>.csv, summary.json, report.md. Returns the summary dict (BagError on bad bags)."""
+    out = Path(out_dir)
+    with open_bag(path) as bag:
+        warnings = _check_topics(bag, allow_missing)
+        tables = read_tables(bag, progress=progress)
+        robot = PinocchioRobot()
+        if contact_force_n is None:
+            contact_force_n = CONTACT_FORCE_FRACTION * robot.model.total_mass_kg * robot.model.gravity_m_s2
+        run = build_run(tables, robot, contact_force_n)
+        status = _status(tables)
+        summary = summarize(run, bag, status, margin_bound_m, contact_force_n)
+    summary["warnings"] = warnings
+    out.mkdir(parents=True, exist_ok=True)
+    summary["csv"] = {t: f"csv/{f}" for t, f in export_csv(tables, out / "csv").items()} if csv else {}
+    if figures:
+        from .figures import make_figures
+        summary["figures"] = make_figures(run, robot.model, out, margin_bound_m)
+    else:
+        summary["figures"] = {}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    from .report import write_report
+    write_report(summary, out / "report.md")
+    return summary
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.bool_):
+        return bool(o)
+    raise TypeError(type(o))

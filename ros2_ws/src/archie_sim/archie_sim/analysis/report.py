@@ -1,0 +1,70 @@
+"""report.md: the summary in words and tables, with the PNG figures embedded."""
+from __future__ import annotations
+
+from pathlib import Path
+
+CAPTIONS = {
+    "fig2_joint_angles_right": "Fig. 2 - joint angles, right leg (hip, knee, ankle): reference vs measured",
+    "fig3_joint_angles_left": "Fig. 3 - joint angles, left leg (hip, knee, ankle): reference vs measured",
+    "fig6_joint_torques_left": "Fig. 6 - joint torques, left leg: feedforward, Pinocchio recomputed, applied",
+    "fig7_joint_torques_right": "Fig. 7 - joint torques, right leg: feedforward, Pinocchio recomputed, applied",
+    "zmp_top_view": "ZMP (planned, inverse dynamics, measured) over footprints and support polygon",
+    "zmp_margin": "ZMP margin to the support polygon edge over time",
+    "com_pelvis": "CoM and pelvis trajectories",
+    "tracking_error": "Joint tracking error",
+}
+
+
+def _f(x, fmt="{:.4f}"):
+    if x is None:
+        return "n/a"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    return fmt.format(x)
+
+
+def write_report(s: dict, path: Path) -> None:
+    L = ["# Archie run analysis", "", f"Bag: `{s['bag']}` ({s['storage']}), {s['ticks']} ticks of "
+         f"{s['tick_s'] * 1000:.1f} ms, walk {s['duration_s']:.3f} s (bag {s['bag_duration_s']:.3f} s).", ""]
+    if s.get("warnings"):
+        L += ["**Warnings:** " + "; ".join(s["warnings"]), ""]
+    share = s.get("share_margin_above_bound")
+    L += ["## Summary", "", "| quantity | value |", "|---|---|",
+          f"| distance walked (pelvis x final - initial) | {_f(s['distance_walked_m'], '{:.3f} m')} |",
+          f"| fell | {_f(s['fell'])} ({s['fell_source']}) |",
+          f"| worst measured ZMP margin | {_f(s['worst_zmp_margin_m'], '{:.4f} m')} |",
+          f"| share of the walk with measured margin > {s['zmp_margin_bound_m'] * 1000:.0f} mm | "
+          f"{_f(share * 100 if share is not None else None, '{:.1f} %')} |",
+          f"| share of the walk without support | {_f((s['share_without_support'] or 0) * 100, '{:.1f} %')} |",
+          f"| feedforward vs applied torque (all joints) | RMS {_f(s['feedforward_vs_applied']['overall_rms_nm'])} N m, "
+          f"max {_f(s['feedforward_vs_applied']['overall_max_nm'])} N m |",
+          f"| Pinocchio vs applied torque (all joints) | RMS {_f(s['pinocchio_vs_applied']['overall_rms_nm'])} N m, "
+          f"max {_f(s['pinocchio_vs_applied']['overall_max_nm'])} N m |",
+          f"| tracking error (all joints) | RMS {_f(s['tracking']['overall_rms_rad'])} rad, "
+          f"max {_f(s['tracking']['overall_max_rad'])} rad |",
+          f"| real-time factor | {_f(s['real_time_factor'], '{:.3f}')} |",
+          f"| missed commands | {_f(s['missed_commands'], '{}')} |", ""]
+    z = s.get("zmp_margin", {})
+    if z:
+        L += ["## ZMP margin per source", "", "| ZMP | worst (m) | median (m) | share > bound | samples |", "|---|---|---|---|---|"]
+        for src, v in z.items():
+            L.append(f"| {src} | {_f(v['worst_m'])} | {_f(v['median_m'])} | {_f(v['share_above_bound'], '{:.3f}')} | {v['samples']} |")
+        L.append("")
+    L += ["## Per joint", "", "| joint | peak applied (N m) | ff-applied RMS / max (N m) | Pinocchio-applied RMS / max (N m) | "
+          "tracking RMS / max (rad) |", "|---|---|---|---|---|"]
+    for j in s["peak_torque_nm"]:
+        fa, pa, tr = s["feedforward_vs_applied"], s["pinocchio_vs_applied"], s["tracking"]
+        L.append(f"| {j} | {_f(s['peak_torque_nm'][j], '{:.3f}')} | {_f(fa['rms_nm'][j])} / {_f(fa['max_nm'][j])} | "
+                 f"{_f(pa['rms_nm'][j])} / {_f(pa['max_nm'][j])} | {_f(tr['rms_rad'][j])} / {_f(tr['max_rad'][j])} |")
+    L.append("")
+    if s.get("figures"):
+        L += ["## Figures", ""]
+        for key, name in s["figures"].items():
+            L += [f"### {CAPTIONS.get(key, key)}", "", f"![{key}]({name})", ""]
+    if s.get("csv"):
+        L += ["## CSV export", "", "One file per topic (numeric fields; see docs/bags.md for the column names):", ""]
+        L += [f"- `{t}`: [{f}]({f})" for t, f in s["csv"].items()]
+        L.append("")
+    L += ["## Message counts", "", "| topic | messages |", "|---|---|"]
+    L += [f"| {t} | {n} |" for t, n in s["message_counts"].items()]
+    path.write_text("\n".join(L) + "\n")

@@ -1,0 +1,205 @@
+"""One pass over a bag -> per-topic column tables of every numeric field (and a few text
+fields), ready for CSV export and for the analysis.
+
+Column names are field paths: `header.stamp_ns` (a builtin_interfaces/Time as integer ns),
+`pose.pose.position.x`, arrays indexed `[i]`, or by joint name when the message carries the
+names (`position.left_knee` for sensor_msgs/JointState, `points[0].positions.left_knee` for
+trajectory_msgs/JointTrajectory); diagnostic_msgs/DiagnosticArray as
+`<status name>.level` and `<status name>.<key>` (numeric values; others are text).
+Every table has `bag_time_ns` (the receive time the recorder stored).
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import fields, is_dataclass
+from pathlib import Path
+
+import numpy as np
+
+TEXT_MAX_LEN = 200      # longer strings (the URDF on /robot_description) are not tabulated
+
+
+class Table:
+    """Columns of one topic; rows padded with NaN (numbers) / '' (text) where a field is absent."""
+
+    def __init__(self, topic: str, msgtype: str):
+        self.topic, self.msgtype = topic, msgtype
+        self.n = 0
+        self.num: dict[str, list] = {}
+        self.text: dict[str, list] = {}
+        self._arrays: dict[str, np.ndarray] | None = None
+
+    def add(self, bag_time_ns: int, nums: dict, texts: dict) -> None:
+        nums["bag_time_ns"] = bag_time_ns
+        for store, row, pad in ((self.num, nums, math.nan), (self.text, texts, "")):
+            for key, val in row.items():
+                col = store.get(key)
+                if col is None:
+                    col = store[key] = [pad] * self.n
+                col.append(val)
+            if len(row) != len(store):
+                for key, col in store.items():
+                    if len(col) == self.n:
+                        col.append(pad)
+        self.n += 1
+        self._arrays = None
+
+    def column(self, name: str) -> np.ndarray:
+        """Numeric column as float64 (integer ns columns as int64)."""
+        if self._arrays is None:
+            self._arrays = {}
+        if name not in self._arrays:
+            vals = self.num[name]
+            if name.endswith("_ns"):
+                arr = np.array([(-1 if (isinstance(v, float) and math.isnan(v)) else v) for v in vals], dtype=np.int64)
+            else:
+                arr = np.asarray(vals, dtype=float)
+            self._arrays[name] = arr
+        return self._arrays[name]
+
+    def has(self, name: str) -> bool:
+        return name in self.num
+
+    def text_column(self, name: str) -> list[str]:
+        return list(self.text.get(name, [""] * self.n))
+
+    def stamps_ns(self) -> np.ndarray:
+        """header.stamp_ns if the message has a header, else bag_time_ns."""
+        for key in ("header.stamp_ns", "clock_ns"):
+            if key in self.num:
+                return self.column(key)
+        return self.column("bag_time_ns")
+
+    def write_csv(self, path: Path) -> None:
+        names = ["bag_time_ns"] + [k for k in self.num if k != "bag_time_ns"]
+        texts = list(self.text)
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(names + texts)
+            cols = [self.num[k] for k in names] + [self.text[k] for k in texts]
+            for row in zip(*cols):
+                w.writerow([("" if isinstance(v, float) and math.isnan(v) else
+                             (repr(v) if isinstance(v, float) else v)) for v in row])
+
+
+def _is_time(obj) -> bool:
+    return getattr(obj, "__msgtype__", "") in ("builtin_interfaces/msg/Time", "builtin_interfaces/msg/Duration")
+
+
+_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
+def _field_names(cls) -> tuple[str, ...]:
+    names = _FIELDS.get(cls)
+    if names is None:
+        names = _FIELDS[cls] = tuple(f.name for f in fields(cls) if not f.name.startswith("__"))
+    return names
+
+
+def flatten(msg, nums: dict, texts: dict, prefix: str = "") -> None:
+    """Numeric leaves of a rosbags message into nums, short strings into texts."""
+    msgtype = getattr(msg, "__msgtype__", "")
+    if msgtype == "diagnostic_msgs/msg/DiagnosticArray":
+        if hasattr(msg, "header"):
+            flatten(msg.header, nums, texts, prefix + "header.")
+        for st in msg.status:
+            name = st.name or "status"
+            nums[f"{prefix}{name}.level"] = int(st.level)
+            if st.message:
+                texts[f"{prefix}{name}.message"] = st.message[:TEXT_MAX_LEN]
+            for kv in st.values:
+                try:
+                    nums[f"{prefix}{name}.{kv.key}"] = float(kv.value)
+                except ValueError:
+                    low = kv.value.strip().lower()
+                    if low in ("true", "false"):
+                        nums[f"{prefix}{name}.{kv.key}"] = 1.0 if low == "true" else 0.0
+                    else:
+                        texts[f"{prefix}{name}.{kv.key}"] = kv.value[:TEXT_MAX_LEN]
+        return
+    names = None
+    if msgtype == "sensor_msgs/msg/JointState":
+        names = list(msg.name)
+    elif msgtype == "trajectory_msgs/msg/JointTrajectory":
+        flatten(msg.header, nums, texts, prefix + "header.")
+        jn = list(msg.joint_names)
+        for i, pt in enumerate(msg.points):
+            p = f"{prefix}points[{i}]."
+            for fname in ("positions", "velocities", "accelerations", "effort"):
+                arr = getattr(pt, fname)
+                for name, v in zip(jn if len(arr) == len(jn) else [str(k) for k in range(len(arr))], arr):
+                    nums[f"{p}{fname}.{name}"] = float(v)
+            nums[f"{p}time_from_start_ns"] = int(pt.time_from_start.sec) * 1_000_000_000 + int(pt.time_from_start.nanosec)
+        return
+    for fname in _field_names(type(msg)):
+        key = prefix + fname
+        val = getattr(msg, fname)
+        if isinstance(val, (bool, np.bool_)):
+            nums[key] = float(val)
+        elif isinstance(val, (int, float, np.integer, np.floating)):
+            nums[key] = val if isinstance(val, int) else float(val)
+        elif isinstance(val, str):
+            if len(val) <= TEXT_MAX_LEN:
+                texts[key] = val
+        elif isinstance(val, np.ndarray):
+            if val.dtype.kind in "biuf":
+                labels = names if (names is not None and len(names) == len(val)) else None
+                if labels is not None:
+                    for name, v in zip(labels, val.tolist()):
+                        nums[f"{key}.{name}"] = v
+                else:
+                    for i, v in enumerate(val.tolist()):
+                        nums[f"{key}[{i}]"] = v
+        elif _is_time(val):
+            nums[key + "_ns"] = int(val.sec) * 1_000_000_000 + int(val.nanosec)
+        elif is_dataclass(val):
+            flatten(val, nums, texts, key + ".")
+        elif isinstance(val, list):
+            if names is not None and fname == "name":
+                continue
+            for i, item in enumerate(val):
+                if is_dataclass(item):
+                    flatten(item, nums, texts, f"{key}[{i}].")
+                elif isinstance(item, (int, float)):
+                    nums[f"{key}[{i}]"] = float(item)
+                elif isinstance(item, str) and len(item) <= TEXT_MAX_LEN:
+                    texts[f"{key}[{i}]"] = item
+
+
+def read_tables(bag, topics=None, progress: bool | None = None) -> dict[str, Table]:
+    """Deserialise every message once; tqdm progress bar for long bags (> 20000 messages)
+    unless progress is False."""
+    from tqdm import tqdm
+    tables: dict[str, Table] = {t: Table(t, info.msgtype) for t, info in bag.topics.items()
+                                if topics is None or t in topics}
+    total = sum(bag.topics[t].count for t in tables)
+    show = progress if progress is not None else total > 20000
+    latest_text: dict[str, str] = {}
+    with tqdm(total=total, unit="msg", desc="reading bag", disable=not show, mininterval=0.5) as bar:
+        for i, (topic, t_ns, msg) in enumerate(bag.messages(list(tables))):
+            nums: dict = {}
+            texts: dict = {}
+            flatten(msg, nums, texts)
+            if getattr(msg, "__msgtype__", "") == "std_msgs/msg/String" and len(msg.data) > TEXT_MAX_LEN:
+                latest_text[topic] = msg.data
+            tables[topic].add(t_ns, nums, texts)
+            if i % 2000 == 0:
+                bar.update(min(2000, total - bar.n) if i else 1)
+        bar.update(total - bar.n)
+    for topic, data in latest_text.items():
+        tables[topic].long_text = data
+    return tables
+
+
+def export_csv(tables: dict[str, Table], out_dir: Path) -> dict[str, str]:
+    """One CSV per topic (`/sim/zmp` -> sim__zmp.csv); returns topic -> file name."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = {}
+    for topic, table in tables.items():
+        if table.n == 0:
+            continue
+        name = topic.strip("/").replace("/", "__") + ".csv"
+        table.write_csv(out_dir / name)
+        files[topic] = name
+    return files

@@ -1,0 +1,66 @@
+"""Joint torques recomputed with Pinocchio from the measured states (the paper's Fig. 6-7
+'computed' curve): RNEA on the free-flyer model, pelvis from the measured odometry, joint
+q and qd measured, accelerations by differentiating (Savitzky-Golay derivative), the
+measured ground wrenches /sim/*_foot_wrench as external forces on the ankle_roll joints."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from .kinematics import LEGS, PinocchioRobot
+
+SAVGOL_WINDOW = 7      # samples (35 ms at 200 Hz)
+SAVGOL_ORDER = 3
+
+
+def derivative(x: np.ndarray, dt_s: float) -> np.ndarray:
+    """d/dt along axis 0 of uniformly sampled data (Savitzky-Golay, edges by polynomial fit)."""
+    n = len(x)
+    if n < 3:
+        return np.zeros_like(x)
+    win = min(SAVGOL_WINDOW, n if n % 2 else n - 1)
+    order = min(SAVGOL_ORDER, win - 1)
+    return savgol_filter(x, win, order, deriv=1, delta=dt_s, axis=0, mode="interp")
+
+
+def base_tangent_velocity(robot: PinocchioRobot, qconf: np.ndarray, dt_s: float) -> np.ndarray:
+    """(N, 6) pelvis twist in the pelvis frame by central differences on the configuration manifold."""
+    n = len(qconf)
+    v = np.zeros((n, 6))
+    for k in range(n):
+        a, b = max(k - 1, 0), min(k + 1, n - 1)
+        if b > a:
+            v[k] = robot.tangent_difference(qconf[a], qconf[b])[:6] / ((b - a) * dt_s)
+    return v
+
+
+def recompute_torques(robot: PinocchioRobot, dt_s: float, q: np.ndarray, qd: np.ndarray,
+                      pelvis_pos: np.ndarray, pelvis_quat: np.ndarray,
+                      sole_wrenches: dict[str, np.ndarray]):
+    """Returns (tau_joints (N, 10) N m, base residual (N, 6)); rows with missing inputs are NaN."""
+    n = len(q)
+    qd = np.where(np.isfinite(qd), qd, derivative(q, dt_s))
+    qdd = derivative(qd, dt_s)
+    qconf = np.array([robot.configuration(pelvis_pos[k], pelvis_quat[k], q[k])
+                      if np.all(np.isfinite(pelvis_quat[k])) and np.any(pelvis_quat[k]) else
+                      np.full(robot.pm.nq, np.nan) for k in range(n)])
+    good = np.all(np.isfinite(qconf), axis=1)
+    vb = np.full((n, 6), np.nan)
+    if good.any():
+        vb[good] = base_tangent_velocity(robot, qconf[good], dt_s)
+    ab = np.full((n, 6), np.nan)
+    if good.sum() >= 3:
+        ab[good] = derivative(vb[good], dt_s)
+    tau = np.full((n, q.shape[1]), np.nan)
+    residual = np.full((n, 6), np.nan)
+    for k in range(n):
+        w = {leg: sole_wrenches[leg][k] for leg in LEGS if np.all(np.isfinite(sole_wrenches[leg][k]))}
+        if not good[k] or not np.all(np.isfinite(ab[k])) or len(w) < len(LEGS):
+            continue
+        v = np.concatenate([vb[k], qd[k]])
+        a = np.concatenate([ab[k], qdd[k]])
+        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(a))):
+            continue
+        full = robot.rnea(qconf[k], v, a, w)
+        tau[k], residual[k] = full[6:], full[:6]
+    return tau, residual
