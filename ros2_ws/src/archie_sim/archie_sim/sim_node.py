@@ -1,0 +1,301 @@
+"""`sim_node`: the hardware stand-in (pybullet SimCore) on ROS 2 topics, and the clock source.
+
+Publishes /clock, /joint_states, /sim/{left,right}_{foot,ankle}_wrench, /sim/zmp,
+/sim/pelvis_odometry, /sim/status, /robot_description (transient local); subscribes
+/archie/joint_command. All stamps are sim time from the node's own tick counter
+(tick k -> k * dt ns); its own timers run on the steady wall clock, so `use_sim_time`
+does not change its behaviour.
+
+time_mode lockstep: publish /clock t_k and the measurements of t_k, wait for the command
+stamped t_k (re-publishing /clock every clock_republish_period_s wall), apply it for one tick.
+No command for lockstep_timeout_s wall -> run failed (exit 4).
+time_mode realtime: ticks paced by the wall clock; a command is applied from the next tick on;
+a tick without a new command holds the last one and counts as missed.
+End: duration_s of sim time (0 = until SIGINT) -> exit 0; fall -> exit 3. A final /sim/status
+(run_finished = true) is published first.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from archie_description.model import LEGS, load_model
+from archie_description.ros_common import declare_from_spec, reorder_joints, spin_node, stamp_to_ns
+
+from . import sim_messages as msgs
+from .sim_config import TIME_MODES, SimConfig, param_spec
+from .sim_core import SimCore
+
+EXIT_OK, EXIT_BAD_PARAMS, EXIT_FELL, EXIT_LOCKSTEP_TIMEOUT = 0, 2, 3, 4
+
+STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                        history=HistoryPolicy.KEEP_LAST, depth=100)
+CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                       history=HistoryPolicy.KEEP_LAST, depth=10)
+LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         history=HistoryPolicy.KEEP_LAST, depth=1)
+
+NODE_SPEC = [
+    ("time_mode", "lockstep", "lockstep (advance a tick when its command arrived) or realtime (wall-clock paced)"),
+    ("duration_s", 0.0, "end the run after this much sim time (s); 0 = run until SIGINT"),
+    ("lockstep_timeout_s", 30.0, "lockstep: fail the run (exit 4) after waiting this long (wall s) for a command"),
+    ("clock_republish_period_s", 0.5, "lockstep: re-publish /clock this often (wall s) while waiting"),
+    ("status_period_s", 1.0, "publish /sim/status every this much sim time (s)"),
+    ("start_wait_s", 10.0, "wait up to this long (wall s) for a /clock subscriber (and, in lockstep, a "
+                           "command publisher) before tick 0"),
+    ("start_grace_s", 0.5, "then wait this long (wall s) more for the other subscribers' discovery"),
+    ("realtime_max_catchup_ticks", 10, "realtime: at most this many overdue ticks run back to back"),
+]
+
+
+class SimNode(Node):
+    def __init__(self):
+        super().__init__("sim_node")
+        self.p = declare_from_spec(self, param_spec() + NODE_SPEC)
+        self.cfg = SimConfig.from_params(self.p)
+        errors = self.cfg.errors() + self._node_param_errors()
+        if errors:
+            for e in errors:
+                self.get_logger().error(e)
+            raise SystemExit(EXIT_BAD_PARAMS)
+        self.model = load_model()
+        self.core = SimCore(self.model, self.cfg)
+        self.names = list(self.model.joint_names)
+        self.lockstep = self.p["time_mode"] == "lockstep"
+        self.dt_ns = self.cfg.control_dt_ns
+        self.duration_ticks = int(math.ceil(self.p["duration_s"] * 1e9 / self.dt_ns - 1e-9)) if self.p["duration_s"] > 0 else 0
+        self.status_ticks = max(1, int(round(self.p["status_period_s"] * 1e9 / self.dt_ns)))
+
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
+        self.pub_js = self.create_publisher(JointState, "/joint_states", STREAM_QOS)
+        self.pub_wrench = {t: self.create_publisher(WrenchStamped, t, STREAM_QOS)
+                           for leg in LEGS for t in (f"/sim/{leg}_foot_wrench", f"/sim/{leg}_ankle_wrench")}
+        self.pub_zmp = self.create_publisher(PointStamped, "/sim/zmp", STREAM_QOS)
+        self.pub_odom = self.create_publisher(Odometry, "/sim/pelvis_odometry", STREAM_QOS)
+        self.pub_status = self.create_publisher(DiagnosticArray, "/sim/status", STREAM_QOS)
+        self.pub_urdf = self.create_publisher(String, "/robot_description", LATCHED_QOS)
+        self.pub_urdf.publish(String(data=self.core.urdf_text))
+        self.sub_cmd = self.create_subscription(JointState, "/archie/joint_command", self.on_command, STREAM_QOS)
+
+        self.missed = 0          # realtime: ticks without a new command
+        self.dropped = 0         # bad commands (logged)
+        self.stale = 0           # lockstep: commands for a past tick
+        self.applied = 0
+        self.pending: dict[int, tuple] = {}   # lockstep: commands for future ticks
+        self.new_command = False
+        self.started = False
+        self.finished = False
+        self.last_measure = None
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.t_created = time.monotonic()
+        self.t_ready = None
+        self.t_start = None
+        self.t_progress = None
+        self.t_clock_sent = None
+        self.timer_wait = self.create_timer(0.02, self.on_wait_timer, clock=self.steady)
+        self.timer_rt = None
+        self.get_logger().info(
+            f"sim_node: {self.p['time_mode']}, physics {self.cfg.physics_rate_hz:g} Hz, control "
+            f"{self.cfg.control_rate_hz:g} Hz, duration {self.p['duration_s']:g} s, gui {self.cfg.gui}")
+        if self.get_parameter("use_sim_time").value:
+            self.get_logger().info("use_sim_time is true: ignored, sim_node is the clock source (own tick counter)")
+
+    def _node_param_errors(self) -> list[str]:
+        p, errs = self.p, []
+        if p["time_mode"] not in TIME_MODES:
+            errs.append(f"parameter time_mode={p['time_mode']!r}: must be one of {', '.join(TIME_MODES)}")
+        for name, lo in (("duration_s", 0.0), ("lockstep_timeout_s", 1e-3), ("clock_republish_period_s", 1e-3),
+                         ("status_period_s", 1e-6), ("start_wait_s", 0.0), ("start_grace_s", 0.0)):
+            v = p[name]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < lo:
+                errs.append(f"parameter {name}={v!r}: must be a finite number >= {lo}")
+        v = p["realtime_max_catchup_ticks"]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            errs.append(f"parameter realtime_max_catchup_ticks={v!r}: must be an integer >= 1")
+        return errs
+
+    # --- start ---------------------------------------------------------------------------------
+    def _start_condition(self) -> bool:
+        if self.count_subscribers("/clock") < 1:
+            return False
+        return not self.lockstep or self.count_publishers("/archie/joint_command") >= 1
+
+    def on_wait_timer(self) -> None:
+        now = time.monotonic()
+        if self.finished:
+            return
+        if not self.started:
+            if self.t_ready is None:
+                if self._start_condition():
+                    self.t_ready = now
+                elif now - self.t_created > self.p["start_wait_s"]:
+                    self.get_logger().warning(f"start: no /clock subscriber or command publisher after "
+                                              f"{self.p['start_wait_s']} s; starting anyway")
+                    self.t_ready = now - self.p["start_grace_s"]
+            if self.t_ready is not None and now - self.t_ready >= self.p["start_grace_s"]:
+                self._start(now)
+            return
+        if self.lockstep:
+            if now - self.t_progress > self.p["lockstep_timeout_s"]:
+                self._finish(EXIT_LOCKSTEP_TIMEOUT, f"lockstep timeout: no command stamped "
+                             f"{self.core.time_ns * 1e-9:.3f} s within {self.p['lockstep_timeout_s']} s")
+            elif now - self.t_clock_sent >= self.p["clock_republish_period_s"]:
+                self.pub_clock.publish(msgs.clock_msg(self.core.time_ns))
+                self.t_clock_sent = now
+
+    def _start(self, now: float) -> None:
+        self.started = True
+        self.t_start = self.t_progress = now
+        self.get_logger().info("start: tick 0")
+        self._publish(self.core.measure())
+        if self.lockstep:
+            self.timer_wait.cancel()
+            self.timer_wait = self.create_timer(0.05, self.on_wait_timer, clock=self.steady)
+        else:
+            self.timer_wait.cancel()
+            self.timer_rt = self.create_timer(self.dt_ns * 1e-9, self.on_realtime_timer, clock=self.steady)
+
+    # --- commands ------------------------------------------------------------------------------
+    def _parse(self, msg: JointState):
+        q = reorder_joints(msg.name, msg.position, self.names, "position")
+        qd = reorder_joints(msg.name, msg.velocity, self.names, "velocity") if len(msg.velocity) else np.zeros(len(self.names))
+        tau = reorder_joints(msg.name, msg.effort, self.names, "effort") if len(msg.effort) else np.zeros(len(self.names))
+        return q, qd, tau
+
+    def on_command(self, msg: JointState) -> None:
+        if self.finished:
+            return
+        t_ns = stamp_to_ns(msg.header.stamp)
+        try:
+            cmd = self._parse(msg)
+        except ValueError as exc:
+            self.dropped += 1
+            self.get_logger().warning(f"/archie/joint_command stamped {t_ns * 1e-9:.3f} s dropped: {exc}")
+            return
+        if not self.lockstep:
+            self.core.set_command(*cmd)
+            self.new_command = True
+            self.applied += 1
+            return
+        if t_ns < self.core.time_ns or not self.started:
+            self.stale += 1
+            self.get_logger().debug(f"stale command stamped {t_ns} ns (waiting for {self.core.time_ns} ns)")
+            return
+        if t_ns % self.dt_ns != 0:
+            self.dropped += 1
+            self.get_logger().warning(f"/archie/joint_command stamped {t_ns} ns dropped: not a tick time "
+                                      f"(multiple of {self.dt_ns} ns)")
+            return
+        if len(self.pending) < 1000:
+            self.pending[t_ns] = cmd
+        while not self.finished and self.core.time_ns in self.pending:
+            self.core.set_command(*self.pending.pop(self.core.time_ns))
+            self.applied += 1
+            self._advance()
+
+    # --- stepping ------------------------------------------------------------------------------
+    def _advance(self) -> None:
+        self.core.step_tick()
+        m = self.core.measure()
+        now = time.monotonic()
+        self.t_progress = now
+        self._publish(m)
+        if m.fallen:
+            self._finish(EXIT_FELL, f"fell: {m.fall_reason}")
+        elif self.duration_ticks and m.tick >= self.duration_ticks:
+            self._finish(EXIT_OK, f"run finished: {m.time_ns * 1e-9:.3f} s of sim time")
+        elif m.tick % self.status_ticks == 0:
+            self._publish_status("running")
+
+    def on_realtime_timer(self) -> None:
+        if self.finished:
+            return
+        due = int((time.monotonic() - self.t_start) * 1e9 // self.dt_ns) - self.core.tick
+        for _ in range(min(due, self.p["realtime_max_catchup_ticks"])):
+            if not self.new_command:
+                self.missed += 1
+            self.new_command = False
+            self._advance()
+            if self.finished:
+                return
+        if due > self.p["realtime_max_catchup_ticks"]:  # too slow for real time: let the schedule slip
+            self.t_start += (due - self.p["realtime_max_catchup_ticks"]) * self.dt_ns * 1e-9
+
+    # --- publishing ----------------------------------------------------------------------------
+    def _publish(self, m) -> None:
+        self.last_measure = m
+        t = msgs.stamp(m.time_ns)
+        self.pub_clock.publish(msgs.clock_msg(m.time_ns))
+        self.t_clock_sent = time.monotonic()
+        self.pub_js.publish(msgs.joint_state_msg(m, self.names, t))
+        for topic, w in msgs.foot_wrench_msgs(m, t).items():
+            self.pub_wrench[topic].publish(w)
+        self.pub_zmp.publish(msgs.zmp_msg(m, t))
+        self.pub_odom.publish(msgs.odometry_msg(m, t))
+
+    def real_time_factor(self) -> float:
+        if self.t_start is None:
+            return float("nan")
+        wall = time.monotonic() - self.t_start
+        return self.core.time_ns * 1e-9 / wall if wall > 0 else float("nan")
+
+    def _publish_status(self, message: str, level: int = 0, finished: bool = False, exit_code: int | None = None):
+        m = self.last_measure
+        values = {
+            "time_mode": self.p["time_mode"], "sim_time_s": self.core.time_ns * 1e-9, "ticks": self.core.tick,
+            "fallen": bool(m.fallen) if m else False, "fall_reason": m.fall_reason if m else "",
+            "pelvis_height_m": float(m.pelvis_pos_in_world_m[2]) if m else float("nan"),
+            "pelvis_tilt_rad": float(m.pelvis_tilt_rad) if m else float("nan"),
+            "commands_applied": self.applied, "missed_commands": self.missed,
+            "dropped_commands": self.dropped, "stale_commands": self.stale,
+            "real_time_factor": self.real_time_factor(), "run_finished": finished,
+            "exit_code": "" if exit_code is None else exit_code,
+        }
+        if level == 0 and self.missed:
+            level = 1
+        self.pub_status.publish(msgs.status_msg(msgs.stamp(self.core.time_ns), level, message, values))
+
+    def _finish(self, code: int, message: str) -> None:
+        """Final /sim/status, wait until subscribers acknowledged, then end the process with `code`."""
+        self.finished = True
+        log = self.get_logger().info if code == EXIT_OK else self.get_logger().error
+        log(f"{message} (exit {code}); real-time factor {self.real_time_factor():.3g}, missed {self.missed}, "
+            f"dropped {self.dropped}")
+        self._publish_status(message, 0 if code == EXIT_OK else 2, finished=True, exit_code=code)
+        for pub in [self.pub_status, self.pub_js, self.pub_clock, self.pub_zmp, self.pub_odom, *self.pub_wrench.values()]:
+            try:
+                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=2.0))
+            except Exception:  # noqa: BLE001 - best effort before exit
+                pass
+        raise SystemExit(code)
+
+    def on_shutdown(self) -> None:
+        if not self.finished and rclpy.ok():
+            try:
+                self.finished = True
+                self._publish_status("interrupted (SIGINT)", 0, finished=True, exit_code=EXIT_OK)
+                self.pub_status.wait_for_all_acked(rclpy.duration.Duration(seconds=1.0))
+            except Exception:  # noqa: BLE001 - context may already be shut down
+                pass
+        self.core.close()
+
+
+def main(args=None) -> int:
+    return spin_node(SimNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

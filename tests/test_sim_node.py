@@ -1,0 +1,257 @@
+"""sim_node over DDS: lockstep tick by tick, determinism, bad commands, realtime missed commands,
+/robot_description for a late subscriber, exit codes. The command publisher is the test's own
+(in-process rclpy, own context and domain): it answers each /clock tick with a command of that
+stamp holding the nominal posture (plus the standing statics as feedforward)."""
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import rclpy  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from archie_description.model import load_model  # noqa: E402
+from archie_sim.sim_statics import standing_statics  # noqa: E402
+from ros_helpers import NodeProcess, next_domain_id, ros_env, wait_for  # noqa: E402
+
+MODEL = load_model()
+NAMES = list(MODEL.joint_names)
+DT_NS = 5_000_000
+STREAM = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                    history=HistoryPolicy.KEEP_LAST, depth=100)
+CLOCK = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                   history=HistoryPolicy.KEEP_LAST, depth=10)
+LATCHED = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     history=HistoryPolicy.KEEP_LAST, depth=1)
+
+
+def ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class Commander:
+    """Test-side node: records /clock, /joint_states, /sim/status; answers /clock ticks (if `answer`)."""
+
+    def __init__(self, domain_id: int, answer: bool = True, command_publisher: bool = True):
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id)
+        self.node = rclpy.create_node("sim_test_commander", context=self.ctx)
+        self.answer = answer
+        self.lock = threading.RLock()
+        self.clock_ns: list[int] = []
+        self.joint_states: list[JointState] = []
+        self.status: list[DiagnosticArray] = []
+        self.answered: set[int] = set()
+        self.q = MODEL.nominal_joint_positions_rad()
+        self.tau_ff, _ = standing_statics(MODEL)
+        self.pub = self.node.create_publisher(JointState, "/archie/joint_command", STREAM) if command_publisher else None
+        self.node.create_subscription(Clock, "/clock", self._on_clock, CLOCK)
+        self.node.create_subscription(JointState, "/joint_states", self._on_js, STREAM)
+        self.node.create_subscription(DiagnosticArray, "/sim/status", self._on_status, STREAM)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.stopping = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while not self.stopping and self.ctx.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001 - context shut down while spinning
+                break
+
+    def command(self, t_ns: int, names=None, position=None) -> JointState:
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        msg.name = list(names or NAMES)
+        msg.position = list(self.q if position is None else position)
+        msg.velocity = [0.0] * len(msg.name)
+        msg.effort = list(self.tau_ff)[:len(msg.name)]
+        return msg
+
+    def _on_clock(self, msg):
+        t = ns(msg.clock)
+        with self.lock:
+            self.clock_ns.append(t)
+            if not self.answer or t in self.answered:
+                return
+            self.answered.add(t)
+        self.pub.publish(self.command(t))
+
+    def _on_js(self, msg):
+        with self.lock:
+            self.joint_states.append(msg)
+
+    def _on_status(self, msg):
+        with self.lock:
+            self.status.append(msg)
+
+    def final_status(self) -> dict | None:
+        with self.lock:
+            for arr in reversed(self.status):
+                values = {kv.key: kv.value for kv in arr.status[0].values}
+                if values.get("run_finished") == "true":
+                    return values
+        return None
+
+    def close(self):
+        self.stopping = True
+        self.thread.join(timeout=5.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+
+def sim_args(**params) -> list[str]:
+    args = ["--ros-args"]
+    for k, v in params.items():
+        args += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
+    return args
+
+
+def run_lockstep(duration_s: float = 0.5, **params):
+    """One lockstep run to the end; returns (exit code, joint_states, clock stamps, final status, log)."""
+    domain = next_domain_id()
+    cmd = Commander(domain)
+    try:
+        with NodeProcess("sim_node", sim_args(duration_s=duration_s, start_grace_s=0.3, **params),
+                         env=ros_env(domain)) as sim:
+            sim.proc.wait(timeout=90)
+            wait_for(lambda: cmd.final_status() is not None, 5.0, "final /sim/status")
+            time.sleep(0.2)
+            with cmd.lock:
+                return sim.proc.returncode, list(cmd.joint_states), list(cmd.clock_ns), cmd.final_status(), sim.log()
+    finally:
+        cmd.close()
+
+
+@pytest.mark.timeout(150)
+def test_lockstep_ticks_and_determinism():
+    runs = [run_lockstep(0.5) for _ in range(2)]
+    n_ticks = int(0.5e9 // DT_NS)
+    for code, js, clock, status, log in runs:
+        assert code == 0, log
+        # /clock advances tick by tick (re-publications while waiting repeat the same stamp).
+        assert sorted(set(clock)) == [k * DT_NS for k in range(n_ticks + 1)]
+        assert all(b >= a for a, b in zip(clock, clock[1:]))
+        # one /joint_states per tick, stamped exactly k*dt
+        assert [ns(m.header.stamp) for m in js] == [k * DT_NS for k in range(n_ticks + 1)]
+        assert status["fallen"] == "false" and status["exit_code"] == "0"
+        assert int(status["commands_applied"]) == n_ticks and status["dropped_commands"] == "0"
+        assert list(js[-1].name) == NAMES
+        assert np.abs(np.array(js[-1].position) - MODEL.nominal_joint_positions_rad()).max() < 0.01
+    a, b = runs[0][1], runs[1][1]
+    for ma, mb in zip(a, b):
+        assert list(ma.position) == list(mb.position)
+        assert list(ma.velocity) == list(mb.velocity)
+        assert list(ma.effort) == list(mb.effort)
+
+
+@pytest.mark.timeout(90)
+def test_bad_commands_are_dropped_logged_and_the_clock_waits():
+    domain = next_domain_id()
+    cmd = Commander(domain, answer=False)
+    try:
+        with NodeProcess("sim_node", sim_args(duration_s=0.02, start_grace_s=0.3, clock_republish_period_s=0.2),
+                         env=ros_env(domain)) as sim:
+            wait_for(lambda: 0 in cmd.clock_ns, 30.0, "tick 0 on /clock")
+            q_nan = cmd.q.copy()
+            q_nan[2] = float("nan")
+            bad = [cmd.command(0, position=q_nan),                       # NaN
+                   cmd.command(0, names=NAMES[:-1] + ["left_elbow"]),    # unknown name
+                   cmd.command(0, names=NAMES[:-1])]                     # missing joint
+            for m in bad:
+                cmd.pub.publish(m)
+            wait_for(lambda: sim.log().count("dropped") >= 3, 10.0, "three 'dropped' log lines")
+            log = sim.log()
+            assert "non-finite value for ['left_knee']" in log
+            assert "left_elbow" in log and "missing ['right_ankle_roll']" in log
+            # The clock is still waiting at tick 0 (re-published), nothing advanced.
+            time.sleep(0.5)
+            with cmd.lock:
+                assert set(cmd.clock_ns) == {0} and len(cmd.clock_ns) >= 2
+                assert len(cmd.joint_states) == 1
+            for k in range(4):  # good commands: the run goes on to its end (4 ticks)
+                cmd.pub.publish(cmd.command(k * DT_NS))
+            assert sim.proc.wait(timeout=30) == 0, sim.log()
+            wait_for(lambda: cmd.final_status() is not None, 5.0, "final /sim/status")
+            status = cmd.final_status()
+            assert status["dropped_commands"] == "3" and status["commands_applied"] == "4"
+    finally:
+        cmd.close()
+
+
+@pytest.mark.timeout(90)
+def test_lockstep_timeout_ends_the_run_failed():
+    domain = next_domain_id()
+    cmd = Commander(domain, answer=False)
+    try:
+        with NodeProcess("sim_node", sim_args(lockstep_timeout_s=1.5, start_grace_s=0.2), env=ros_env(domain)) as sim:
+            assert sim.proc.wait(timeout=40) == 4, sim.log()
+            wait_for(lambda: cmd.final_status() is not None, 5.0, "final /sim/status")
+            assert "lockstep timeout" in sim.log()
+            assert cmd.final_status()["exit_code"] == "4"
+    finally:
+        cmd.close()
+
+
+@pytest.mark.timeout(90)
+def test_realtime_counts_missing_commands():
+    domain = next_domain_id()
+    cmd = Commander(domain, answer=False, command_publisher=False)
+    try:
+        with NodeProcess("sim_node", sim_args(time_mode="realtime", duration_s=1.0, start_grace_s=0.2),
+                         env=ros_env(domain)) as sim:
+            assert sim.proc.wait(timeout=40) == 0, sim.log()
+            wait_for(lambda: cmd.final_status() is not None, 5.0, "final /sim/status")
+            status = cmd.final_status()
+            # No command publisher: every one of the 200 ticks held the initial command and was counted.
+            assert status["missed_commands"] == "200" and status["ticks"] == "200"
+            assert status["fallen"] == "false"
+            assert float(status["real_time_factor"]) > 0
+            with cmd.lock:
+                assert len(cmd.joint_states) == 201
+    finally:
+        cmd.close()
+
+
+@pytest.mark.timeout(90)
+def test_robot_description_reaches_a_late_subscriber_and_bad_params_refuse_start():
+    domain = next_domain_id()
+    env = ros_env(domain)
+    with NodeProcess("sim_node", sim_args(start_wait_s=30.0), env=env) as sim:
+        time.sleep(3.0)  # the node is up and has published /robot_description long before we subscribe
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            node = rclpy.create_node("late_listener", context=ctx)
+            got = []
+            node.create_subscription(String, "/robot_description", lambda m: got.append(m.data), LATCHED)
+            ex = SingleThreadedExecutor(context=ctx)
+            ex.add_node(node)
+            deadline = time.monotonic() + 20
+            while not got and time.monotonic() < deadline:
+                ex.spin_once(timeout_sec=0.1)
+            assert got, sim.log()
+            from archie_description.urdf import urdf_string
+            assert got[0] == urdf_string(MODEL)
+            ex.shutdown()
+            node.destroy_node()
+        finally:
+            rclpy.shutdown(context=ctx)
+        assert sim.stop() == 0  # SIGINT: clean exit
+    with NodeProcess("sim_node", sim_args(lateral_friction=-0.5), env=ros_env()) as bad:
+        assert bad.proc.wait(timeout=30) == 2
+        assert "lateral_friction" in bad.log()
