@@ -46,19 +46,29 @@ def bench_core(model, n: int, repeats: int) -> None:
         for k in range(n):
             dyn.sample(q[k], qd[k], qdd[k], "left_stance")
 
+    chain, scalar = dyn.chains["left"], dyn.scalar_chains["left"]
+    g = tuple(dyn.gravity_in_sole.tolist())
+    angles = [(chain.dh_angles(q[k]).tolist(), chain.dh_rates(qd[k]).tolist(), chain.dh_rates(qdd[k]).tolist())
+              for k in range(n)]
+
+    def recursion_only():
+        for th, dth, ddth in angles:
+            scalar.backward(scalar.forward(th, dth, ddth, g), g)
+
     def rnea():
         for qf, vf, af in motion:
             pin.rnea(pm, data, qf, vf, af)
 
-    rows = [("recursion, once per sample", best_of(per_sample, repeats)),
+    rows = [("recursion only (eq. 1-8), per sample", best_of(recursion_only, repeats)),
+            ("sample() API (+ZMP, margins)", best_of(per_sample, repeats)),
             ("batch API, single support", best_of(lambda: dyn.batch(q, qd, qdd, "left_stance"), repeats)),
             ("batch API, double support", best_of(lambda: dyn.batch(q, qd, qdd, "double_support"), repeats)),
             ("pinocchio rnea from Python", best_of(rnea, repeats))]
     base = rows[-1][1]
     print(f"core, {n} random samples (best of {repeats}):")
-    print(f"  {'method':34s} {'us/sample':>10s} {'x rnea':>8s}")
+    print(f"  {'method':38s} {'us/sample':>10s} {'x rnea':>8s}")
     for name, t in rows:
-        print(f"  {name:34s} {1e6 * t / n:10.2f} {t / base:8.2f}")
+        print(f"  {name:38s} {1e6 * t / n:10.2f} {t / base:8.2f}")
 
 
 def bench_transitions(model) -> None:
