@@ -48,9 +48,10 @@ class NumberedPublisher:
         self.String, self.Clock = String, Clock
         self.sent = {t: 0 for t in SEQ_TOPICS}
 
-    def wait_matched(self, timeout=30.0):
-        everything = list(self.pubs.values()) + [self.clock_pub, self.description_pub]
-        wait_for(lambda: all(p.get_subscription_count() > 0 for p in everything), timeout,
+    def wait_matched(self, timeout=30.0, clock_subscribers=1):
+        everything = list(self.pubs.values()) + [self.description_pub]
+        wait_for(lambda: all(p.get_subscription_count() > 0 for p in everything)
+                 and self.clock_pub.get_subscription_count() >= clock_subscribers, timeout,
                  "the recorder's subscriptions to match")
 
     def publish_clock(self, sec: int):
@@ -148,9 +149,10 @@ def test_sigint_after_delivery_keeps_exact_counts(tmp_path, domain, publisher, s
     rec = start_recorder(bag, domain, tmp_path, "-p", f"storage:={storage}", "-p", "use_sim_time:=true")
     with rec:
         publisher.publish_description()
-        publisher.wait_matched()
-        publisher.publish_clock(100)          # sim time 100 s: every receive stamp must be 100 s
-        time.sleep(1.0)
+        publisher.wait_matched(clock_subscribers=2)   # the raw /clock subscription and the time source
+        for _ in range(5):                    # sim time 100 s: every receive stamp must be 100 s
+            publisher.publish_clock(100)
+            time.sleep(0.2)
         for i in range(n):
             for topic in SEQ_TOPICS:
                 publisher.publish_one(topic)
@@ -180,9 +182,9 @@ def test_sigint_after_delivery_keeps_exact_counts(tmp_path, domain, publisher, s
     first_js = got["/joint_states"][7][2]
     assert list(first_js.position) == pytest.approx([0.007 + k for k in range(10)])
     assert got["/robot_description"][0][2].data == "<robot name='archie'/>"
-    assert len(got["/clock"]) == 1 and got["/clock"][0][2].clock.sec == 100
+    assert len(got["/clock"]) == 5 and {c.clock.sec for _, _, c in got["/clock"]} == {100}
     m = re.search(r"closed bag .*: (\d+) messages", log)
-    assert m and int(m.group(1)) == 3 * n + 2, log
+    assert m and int(m.group(1)) == 3 * n + 1 + 5, log
 
     if storage == "mcap":
         raw = read_mcap(bag)
