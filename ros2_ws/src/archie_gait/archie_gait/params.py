@@ -83,10 +83,10 @@ def validate(params: GaitParams, model) -> None:
     drop = _finite("walking_com_drop_m", p.walking_com_drop_m)
     if not 0.0 <= drop <= 0.25 * (model.nominal_pelvis_height_m - model.ankle_height_m):
         raise ValueError(f"walking_com_drop_m: must be in [0, a quarter of the hip height], got {drop}")
-    if p.initial_stand_s < p.preview_s + p.crouch_s:
+    if p.ticks(p.initial_stand_s) < p.ticks(p.preview_s) + p.ticks(p.crouch_s):
         raise ValueError(f"initial_stand_s: must be at least preview_s + crouch_s ({p.preview_s} + {p.crouch_s}); "
                          "otherwise the CoM moves sideways at t=0 or during the crouch")
-    if p.final_stand_s <= p.crouch_s:
+    if p.ticks(p.final_stand_s) <= p.ticks(p.crouch_s):
         raise ValueError(f"final_stand_s: must exceed crouch_s ({p.crouch_s}): the CoM settles before rising")
     if p.max_reach_ratio >= 1.0:
         raise ValueError(f"max_reach_ratio: must be below 1 (straight knee is singular), got {p.max_reach_ratio}")

@@ -1,0 +1,172 @@
+"""gait_node: publishes the planned walk one control tick at a time (docs/interfaces.md).
+
+Driven by ROS time: with use_sim_time it subscribes to /clock itself and emits the
+reference of tick k = floor(t / dt) once, when /clock reaches it (re-published clocks are
+ignored); without it a wall timer at the control period does the same. Before the start
+(autostart or /gait/start) and after the end it publishes the standing reference.
+"""
+from __future__ import annotations
+
+import sys
+
+from .params import GaitParams
+
+NODE_NAME = "gait_node"
+_D = GaitParams()
+PARAMS = [
+    ("control_rate_hz", 200.0, "control tick rate (Hz); dt = 1/control_rate_hz, tick k stamped k*dt"),
+    ("autostart", True, "start walking at the first tick; else wait for /gait/start (std_srvs/Trigger)"),
+    ("step_lengths_m", list(_D.step_lengths_m), "forward distance of each landing from the previous one (m), one per step"),
+    ("n_steps", 0, "if > 0: walk n_steps steps of step_length_m instead of step_lengths_m"),
+    ("step_length_m", 0.30, "step length used with n_steps (m)"),
+    ("first_swing_leg", _D.first_swing_leg, "leg that swings first: left or right"),
+    ("single_support_s", _D.single_support_s, "single-support duration (s), > 0"),
+    ("double_support_s", _D.double_support_s, "double-support duration (s), > 0"),
+    ("swing_height_m", _D.swing_height_m, "swing-foot lift at mid-swing (m), > 0"),
+    ("zmp_heel_to_toe_m", _D.zmp_heel_to_toe_m, "ZMP travel inside the stance sole during single support (m), 0..sole/2"),
+    ("walking_com_drop_m", _D.walking_com_drop_m, "CoM lowered by this for walking (m); the cart-table height is standing - drop"),
+    ("crouch_s", _D.crouch_s, "duration of lowering at the start and raising at the end (s)"),
+    ("initial_stand_s", _D.initial_stand_s, "standing before the first step (s), >= preview_s + crouch_s"),
+    ("final_stand_s", _D.final_stand_s, "standing after the closing step (s), > crouch_s"),
+    ("preview_s", _D.preview_s, "preview horizon (s), Kajita 2003: 1.6"),
+    ("preview_qe", _D.preview_qe, "preview weight on the ZMP error, Kajita 2003: 1"),
+    ("preview_r", _D.preview_r, "preview weight on the CoM jerk, Kajita 2003: 1e-6"),
+    ("max_reach_ratio", _D.max_reach_ratio, "largest hip-ankle distance / (thigh + shank) allowed, < 1"),
+]
+
+
+def gait_params_from(values: dict, model) -> GaitParams:
+    """Validated GaitParams from node parameter values; ValueError naming the parameter."""
+    from .params import validate
+    rate = values["control_rate_hz"]
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 1.0 <= float(rate) <= 2000.0:
+        raise ValueError(f"control_rate_hz: must be in [1, 2000] Hz, got {rate!r}")
+    n_steps = values["n_steps"]
+    if isinstance(n_steps, bool) or not isinstance(n_steps, int) or n_steps < 0:
+        raise ValueError(f"n_steps: must be an integer >= 0, got {n_steps!r}")
+    lengths = tuple(float(v) for v in values["step_lengths_m"])
+    if n_steps > 0:
+        lengths = (float(values["step_length_m"]),) * n_steps
+    kw = {name: values[name] for name, _, _ in PARAMS
+          if name not in ("control_rate_hz", "autostart", "step_lengths_m", "n_steps", "step_length_m")}
+    params = GaitParams(step_lengths_m=lengths, control_dt_s=round(1e9 / float(rate)) * 1e-9, **kw)
+    try:
+        validate(params, model)
+    except ValueError as exc:
+        if n_steps > 0 and str(exc).startswith("step_lengths_m"):
+            raise ValueError(f"step_length_m: {exc}") from None
+        raise
+    return params
+
+
+def _make_node():
+    from geometry_msgs.msg import PointStamped, PoseStamped
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header, String
+    from std_srvs.srv import Trigger
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from archie_description.model import load_model
+    from archie_description.ros_common import declare_from_spec, ns_to_stamp, stamp_to_ns
+
+    from .leg_kinematics import IKError
+    from .planner import plan_walk
+    from .stream import ReferenceStream
+
+    stream_qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                            history=HistoryPolicy.KEEP_LAST, depth=100)
+    latched_qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             history=HistoryPolicy.KEEP_LAST, depth=1)
+    clock_qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
+
+    class GaitNode(Node):
+        def __init__(self):
+            super().__init__(NODE_NAME)
+            values = declare_from_spec(self, PARAMS)
+            model = load_model()
+            try:
+                params = gait_params_from(values, model)
+                self.plan = plan_walk(model, params)
+            except (ValueError, IKError) as exc:
+                self.get_logger().fatal(f"refusing to start: {exc}")
+                raise SystemExit(2) from None
+            dt_ns = int(round(params.control_dt_s * 1e9))
+            self.stream = ReferenceStream(self.plan, dt_ns)
+            self.joint_names = list(model.joint_names)
+            self.pub_traj = self.create_publisher(JointTrajectory, "/gait/joint_trajectory", stream_qos)
+            self.pub_js = self.create_publisher(JointState, "/gait/joint_reference", stream_qos)
+            self.pub_phase = self.create_publisher(Header, "/gait/support_phase", stream_qos)
+            self.pub_pelvis = self.create_publisher(PoseStamped, "/gait/pelvis_reference", stream_qos)
+            self.pub_zmp = self.create_publisher(PointStamped, "/gait/zmp_reference", stream_qos)
+            self.pub_com = self.create_publisher(PointStamped, "/gait/com_reference", stream_qos)
+            self.pub_state = self.create_publisher(String, "/gait/walk_state", latched_qos)
+            self.create_service(Trigger, "/gait/start", self._on_start)
+            self.state = None
+            self._publish_state("standing")
+            if values["autostart"]:
+                self.stream.request_start()
+            self.sim_time = bool(self.get_parameter("use_sim_time").value)
+            if self.sim_time:
+                self.create_subscription(Clock, "/clock", lambda m: self._on_time(stamp_to_ns(m.clock)), clock_qos)
+            else:
+                self.create_timer(dt_ns * 1e-9, lambda: self._on_time(self.get_clock().now().nanoseconds))
+            self.get_logger().info(
+                f"planned {len(self.plan.footsteps) - 1} steps + closing step, {self.plan.duration_s:.2f} s at "
+                f"{1e9 / dt_ns:.1f} Hz ({'sim' if self.sim_time else 'wall'} time); "
+                f"{'autostart' if values['autostart'] else 'waiting for /gait/start'}")
+
+        def _on_start(self, request, response):
+            response.success, response.message = self.stream.request_start()
+            self.get_logger().info(f"/gait/start: {response.message}")
+            return response
+
+        def _publish_state(self, state: str):
+            if state != self.state:
+                self.state = state
+                self.pub_state.publish(String(data=state))
+                self.get_logger().info(f"walk state: {state}")
+
+        def _on_time(self, now_ns: int):
+            ref = self.stream.on_time(now_ns)
+            if ref is None:
+                return
+            self._publish_state(ref.state)
+            stamp = ns_to_stamp(ref.stamp_ns)
+            self.pub_phase.publish(Header(stamp=stamp, frame_id=ref.phase))
+            pose = PoseStamped()
+            pose.header = Header(stamp=stamp, frame_id="world")
+            p = ref.pelvis_in_world[:3, 3]
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
+            pose.pose.orientation.w = 1.0  # pelvis upright (rotation identity in the plan)
+            self.pub_pelvis.publish(pose)
+            for pub, pt in ((self.pub_zmp, ref.zmp_in_world_m), (self.pub_com, ref.com_in_world_m)):
+                msg = PointStamped()
+                msg.header = Header(stamp=stamp, frame_id="world")
+                msg.point.x, msg.point.y, msg.point.z = (float(v) for v in pt)
+                pub.publish(msg)
+            js = JointState()
+            js.header = Header(stamp=stamp, frame_id="")
+            js.name = self.joint_names
+            js.position = ref.q_rad.tolist()
+            js.velocity = ref.qd_rad_s.tolist()
+            self.pub_js.publish(js)
+            traj = JointTrajectory()
+            traj.header = Header(stamp=stamp, frame_id="")
+            traj.joint_names = self.joint_names
+            traj.points = [JointTrajectoryPoint(positions=ref.q_rad.tolist(), velocities=ref.qd_rad_s.tolist(),
+                                                accelerations=ref.qdd_rad_s2.tolist())]
+            self.pub_traj.publish(traj)
+
+    return GaitNode()
+
+
+def main(args=None) -> int:
+    from archie_description.ros_common import spin_node
+    sys.exit(spin_node(_make_node, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,84 @@
+"""Tick bookkeeping of the gait node (ROS-free): which plan sample to publish at tick k.
+
+States: standing (before the start; sample 0 = nominal posture) -> walking (sample
+k - start_tick) -> done (last sample, zero rates). Each tick is emitted at most once.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+STANDING, WALKING, DONE = "standing", "walking", "done"
+
+
+@dataclass(frozen=True)
+class Reference:
+    """One tick of the reference stream (model joint order, SI units, world frame)."""
+
+    tick: int
+    stamp_ns: int
+    sample: int
+    state: str
+    phase: str
+    q_rad: np.ndarray
+    qd_rad_s: np.ndarray
+    qdd_rad_s2: np.ndarray
+    pelvis_in_world: np.ndarray
+    zmp_in_world_m: np.ndarray
+    com_in_world_m: np.ndarray
+
+
+class ReferenceStream:
+    """Maps ROS time to plan samples; start() makes the next emitted tick sample 0."""
+
+    def __init__(self, plan, dt_ns: int):
+        self.plan = plan
+        self.dt_ns = int(dt_ns)
+        self.start_tick: int | None = None
+        self.start_requested = False
+        self.last_tick: int | None = None
+
+    def tick_of(self, now_ns: int) -> int:
+        """Latest tick reached at ROS time now_ns (tick k is reached at k * dt)."""
+        return int(now_ns) // self.dt_ns
+
+    def request_start(self) -> tuple[bool, str]:
+        if self.start_requested:
+            state = STANDING if self.start_tick is None else self.state_at(self.last_tick)
+            return False, f"walk already requested (state {state}); one walk per node run"
+        self.start_requested = True
+        return True, "walk starts at the next control tick"
+
+    def state_at(self, tick: int) -> str:
+        if self.start_tick is None or tick < self.start_tick:
+            return STANDING
+        return WALKING if tick - self.start_tick < self.plan.n - 1 else DONE
+
+    def on_time(self, now_ns: int) -> Reference | None:
+        """The reference of the tick reached at now_ns, or None if already emitted."""
+        tick = self.tick_of(now_ns)
+        if self.last_tick is not None and tick <= self.last_tick:
+            if tick < self.last_tick:  # time went backwards (simulation reset): follow it
+                self.last_tick = tick - 1
+            else:
+                return None
+        self.last_tick = tick
+        if self.start_requested and self.start_tick is None:
+            self.start_tick = tick
+        return self.reference(tick)
+
+    def reference(self, tick: int) -> Reference:
+        p = self.plan
+        state = self.state_at(tick)
+        if state == STANDING:
+            i = 0
+        elif state == WALKING:
+            i = tick - self.start_tick
+        else:
+            i = p.n - 1
+        hold = state != WALKING
+        zero = np.zeros_like(p.qd_rad_s[i])
+        return Reference(tick, tick * self.dt_ns, i, state, str(p.phase[i]), p.q_rad[i].copy(),
+                         zero if hold else p.qd_rad_s[i].copy(), zero if hold else p.qdd_rad_s2[i].copy(),
+                         p.pelvis_in_world[i].copy(), p.zmp_ref_in_world_m[i].copy(), p.com_ref_in_world_m[i].copy())
