@@ -13,7 +13,7 @@ from ..bag_topics import SUITE_TOPICS
 from .kinematics import LEGS, PinocchioRobot
 from .series import (absmax, joint_matrix, match_stamps, odometry_pose, point_xyz, pose_stamped, rms, take,
                      unique_by_stamp, wrench6)
-from .support import contact_intervals, convex_hull, signed_margin, sole_corners_xy
+from .support import convex_hull, signed_margin, sole_corners_xy
 from .tables import export_csv, read_tables
 from .torques import recompute_torques
 

@@ -1,0 +1,82 @@
+"""ROS-free replay core: which recorded messages to publish and when, like `ros2 bag play`.
+
+Playback time p (ns, on the bag's clock) starts at bag start + start offset and advances
+`rate` times faster than the wall clock: a message recorded at bag time t is due at wall
+time (t - p0) / rate after the start. Latched (transient-local) topics also get their last
+message from before the offset, at the start, so late joiners (and a run from an offset)
+still see e.g. /robot_description.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Iterator
+
+from .bag_topics import TopicQos, from_rosbags_qos, topic_qos
+
+
+@dataclass(frozen=True)
+class ReplayOptions:
+    rate: float = 1.0                  # playback speed factor (> 0)
+    start_offset_s: float = 0.0        # skip this much of the bag's start (>= 0)
+    topics: tuple = ()                 # empty: every topic of the bag
+    loop: bool = False
+    publish_clock: bool = True         # /clock from playback time (the recorded /clock is then not replayed)
+
+    def validated(self) -> "ReplayOptions":
+        if not (self.rate > 0 and self.rate <= 1000):
+            raise ValueError(f"parameter rate: {self.rate} must be in (0, 1000]")
+        if not self.start_offset_s >= 0:
+            raise ValueError(f"parameter start_offset_s: {self.start_offset_s} must be >= 0")
+        return self
+
+
+@dataclass(frozen=True)
+class PlayItem:
+    wall_offset_s: float               # seconds after the playback start (wall)
+    bag_time_ns: int                   # the message's recorded time = playback time when published
+    topic: str
+    data: bytes
+
+
+def replay_topics(bag_topics: dict, options: ReplayOptions) -> dict[str, tuple[str, TopicQos]]:
+    """{topic: (msgtype, publisher QoS from the recorded offered QoS)} to replay;
+    ValueError naming topics the bag does not have."""
+    wanted = list(options.topics) or list(bag_topics)
+    missing = [t for t in wanted if t not in bag_topics]
+    if missing:
+        raise ValueError(f"topics not in the bag: {', '.join(missing)}")
+    out = {}
+    for t in wanted:
+        if options.publish_clock and t == "/clock":
+            continue
+        info = bag_topics[t]
+        profiles = info.offered_qos_profiles
+        qos = from_rosbags_qos(profiles[0], t) if profiles else topic_qos(t)
+        out[t] = (info.msgtype, qos)
+    return out
+
+
+def schedule(messages: Iterable[tuple[str, int, bytes]], start_ns: int, options: ReplayOptions,
+             latched: set[str] = frozenset()) -> Iterator[PlayItem]:
+    """Items in publication order from (topic, bag time ns, CDR) in bag time order."""
+    p0 = start_ns + int(round(options.start_offset_s * 1e9))
+    pending_latched: dict[str, tuple[int, bytes]] = {}
+    started = False
+    for topic, t, data in messages:
+        if t < p0:
+            if topic in latched:
+                pending_latched[topic] = (t, data)
+            continue
+        if not started:
+            started = True
+            for lt, (lt_t, ld) in pending_latched.items():
+                yield PlayItem(0.0, p0, lt, ld)
+        yield PlayItem((t - p0) * 1e-9 / options.rate, t, topic, data)
+    if not started:
+        for lt, (lt_t, ld) in pending_latched.items():
+            yield PlayItem(0.0, p0, lt, ld)
+
+
+def playback_time_ns(start_ns: int, options: ReplayOptions, wall_elapsed_s: float) -> int:
+    """Bag-clock time (ns) `wall_elapsed_s` after the playback start."""
+    return start_ns + int(round(options.start_offset_s * 1e9)) + int(round(wall_elapsed_s * options.rate * 1e9))
