@@ -185,6 +185,8 @@ def test_trigger_start_and_standing_before(domain):
     ({"single_support_s": -0.5}, "single_support_s"),
     ({"n_steps": 3, "step_length_m": 0.9}, "step_length_m"),
     ({"step_lengths_m": [0.3, 0.8]}, "step_lengths_m[1]"),
+    ({"step_lengths_m": [0.3, 0.5]}, "step_lengths_m: unreachable at sample"),  # found by the per-sample reach check
+    ({"n_steps": 2, "step_length_m": 0.5}, "step_length_m (via n_steps): step_lengths_m: unreachable"),
     ({"control_rate_hz": 0.0}, "control_rate_hz"),
 ])
 def test_out_of_range_parameters_refused_at_start(domain, params, name):

@@ -240,7 +240,7 @@ def test_bad_parameters_raise_naming_the_parameter(model, kw, name):
 
 
 def test_unreachable_pose_and_joint_limit_name_sample_and_joint(model):
-    with pytest.raises(IKError, match=r"sample \d+ \(t = [0-9.]+ s, .*leg out of reach"):
+    with pytest.raises(IKError, match=r"^step_lengths_m: unreachable at sample \d+ \(t = [0-9.]+ s, .*leg out of reach"):
         plan_walk(model, GaitParams(step_lengths_m=(0.28, 0.28), max_reach_ratio=0.9))
     raw = dict(model.raw)
     raw["joint_limits"] = {**raw["joint_limits"], "hip_pitch": {**raw["joint_limits"]["hip_pitch"], "lower_rad": -0.7}}

@@ -53,10 +53,15 @@ def gait_params_from(values: dict, model) -> GaitParams:
     try:
         validate(params, model)
     except ValueError as exc:
-        if n_steps > 0 and str(exc).startswith("step_lengths_m"):
-            raise ValueError(f"step_length_m: {exc}") from None
-        raise
+        raise _renamed(exc, n_steps) from None
     return params
+
+
+def _renamed(exc: ValueError, n_steps: int) -> ValueError:
+    """With n_steps > 0 the step list comes from step_length_m: name that parameter."""
+    if n_steps > 0 and str(exc).startswith("step_lengths_m"):
+        return type(exc)(f"step_length_m (via n_steps): {exc}")
+    return exc
 
 
 def _make_node():
@@ -89,8 +94,11 @@ def _make_node():
             model = load_model()
             try:
                 params = gait_params_from(values, model)
-                self.plan = plan_walk(model, params)
-            except (ValueError, IKError) as exc:
+                try:
+                    self.plan = plan_walk(model, params)
+                except IKError as exc:
+                    raise _renamed(exc, values["n_steps"]) from None
+            except ValueError as exc:
                 self.get_logger().fatal(f"refusing to start: {exc}")
                 raise SystemExit(2) from None
             dt_ns = int(round(params.control_dt_s * 1e9))

@@ -227,9 +227,9 @@ def _check_reach(geo, ratio, params, t, segments):
     bad = np.flatnonzero(ratio > params.max_reach_ratio)
     if bad.size:
         k = int(bad[0])
-        raise IKError(f"{_where(k, t, segments)}: {geo.leg} leg out of reach (hip-ankle distance "
-                      f"{ratio[k]:.4f} of full length > max_reach_ratio {params.max_reach_ratio}); "
-                      "shorten step_lengths_m")
+        raise IKError(f"step_lengths_m: unreachable at {_where(k, t, segments)}: {geo.leg} leg out of reach "
+                      f"(hip-ankle distance {ratio[k]:.4f} of full length > max_reach_ratio "
+                      f"{params.max_reach_ratio}); shorten the steps")
 
 
 def _check_limits(model, q, t, segments):
