@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .sim_frames import cross3, sum_cross3
+
 
 def contact_points_to_world_forces(points) -> tuple[np.ndarray, np.ndarray]:
     """(positions_on_ground_m (N,3), forces_on_robot_n (N,3)) from pybullet getContactPoints tuples.
@@ -42,7 +44,7 @@ def wrench_at_point_in_frame(positions_m: np.ndarray, forces_n: np.ndarray, orig
     if len(forces_n) == 0:
         return np.zeros(6)
     f = forces_n.sum(axis=0)
-    m = np.cross(positions_m - origin_m, forces_n).sum(axis=0)
+    m = sum_cross3(positions_m - origin_m, forces_n)
     return np.concatenate([r_world_frame.T @ f, r_world_frame.T @ m])
 
 
@@ -52,7 +54,7 @@ def transform_wrench(wrench_in_a: np.ndarray, p_a_in_b_m: np.ndarray, r_b_a: np.
     p_a_in_b_m: origin of a in b; r_b_a: rotation from a to b. M_b = R M_a + p x (R F_a).
     """
     f = r_b_a @ wrench_in_a[:3]
-    m = r_b_a @ wrench_in_a[3:] + np.cross(p_a_in_b_m, f)
+    m = r_b_a @ wrench_in_a[3:] + cross3(p_a_in_b_m, f)
     return np.concatenate([f, m])
 
 
@@ -72,7 +74,7 @@ def foot_weight_wrench_in_sole(mass_kg: float, com_in_sole_m: np.ndarray, r_worl
                                gravity_m_s2: float) -> np.ndarray:
     """Wrench of the foot's own weight at the sole origin, in the sole frame."""
     f = r_world_sole.T @ np.array([0.0, 0.0, -mass_kg * gravity_m_s2])
-    return np.concatenate([f, np.cross(com_in_sole_m, f)])
+    return np.concatenate([f, cross3(com_in_sole_m, f)])
 
 
 def cop_in_sole_m(wrench: np.ndarray, min_normal_force_n: float) -> np.ndarray:

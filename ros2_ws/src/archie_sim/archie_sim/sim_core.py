@@ -147,6 +147,7 @@ class SimCore:
         self.fallen = False
         self.fall_reason = ""
         self._push = None
+        self.torque_log = None  # set to a list to record the torque of every physics step (benchmark)
         self._read_joints()
 
     def close(self) -> None:
@@ -183,6 +184,8 @@ class SimCore:
                 pb.applyExternalForce(robot, -1, self._push[0], self._push[1], pb.WORLD_FRAME, physicsClientId=c)
             pb.stepSimulation(physicsClientId=c)
             tau_sum += tau
+            if self.torque_log is not None:
+                self.torque_log.append(tau)
             self._read_joints()
         self.tau_mean = tau_sum / self.substeps
         self.tick += 1

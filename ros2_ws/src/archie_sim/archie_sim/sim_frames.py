@@ -9,6 +9,19 @@ from __future__ import annotations
 import numpy as np
 
 
+def cross3(a, b) -> np.ndarray:
+    """a x b for two 3-vectors (np.cross costs ~50 us per call on small arrays; this ~2 us)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def sum_cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """sum_i a_i x b_i for (N, 3) arrays."""
+    return np.array([(a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]).sum(), (a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]).sum(),
+                     (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()])
+
+
 def rot_from_quat_xyzw(q) -> np.ndarray:
     """Rotation matrix of a unit quaternion (x, y, z, w)."""
     x, y, z, w = (float(c) for c in q)
@@ -61,7 +74,7 @@ def inertial_pose_from_link(link_pos_m, r_world_link, local_inertial_pos_m, loca
 def link_twist_from_inertial(com_lin_vel_m_s, ang_vel_rad_s, com_pos_m, link_pos_m):
     """Linear velocity of the link origin (world): v_link = v_com + w x (p_link - p_com)."""
     w = np.asarray(ang_vel_rad_s, dtype=float)
-    return np.asarray(com_lin_vel_m_s, dtype=float) + np.cross(w, np.asarray(link_pos_m) - np.asarray(com_pos_m)), w
+    return np.asarray(com_lin_vel_m_s, dtype=float) + cross3(w, np.asarray(link_pos_m) - np.asarray(com_pos_m)), w
 
 
 def tilt_rad(r_world_link: np.ndarray) -> float:

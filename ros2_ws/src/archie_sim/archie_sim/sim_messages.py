@@ -29,58 +29,61 @@ def clock_msg(time_ns: int) -> Clock:
     return Clock(clock=stamp(time_ns))
 
 
-def joint_state_msg(m, joint_names, t: Time) -> JointState:
-    msg = JointState()
-    msg.header.stamp = t
-    msg.name = list(joint_names)
-    msg.position = m.q_rad.tolist()
-    msg.velocity = m.qd_rad_s.tolist()
-    msg.effort = m.tau_applied_nm.tolist()
-    return msg
+class MeasurementMessages:
+    """Pre-built messages of one tick, refilled in place by `fill` (building an Odometry with
+    its covariance arrays costs more than publishing it; rclpy serializes at publish)."""
+
+    def __init__(self, joint_names):
+        self.joint_states = JointState()
+        self.joint_states.name = list(joint_names)
+        self.wrenches = {}
+        for leg in LEGS:
+            for kind in ("foot", "ankle"):
+                w = WrenchStamped()
+                w.header.frame_id = f"{leg}_sole"
+                self.wrenches[f"/sim/{leg}_{kind}_wrench"] = w
+        self.zmp = PointStamped()
+        self.zmp.header.frame_id = "world"
+        self.odometry = Odometry()
+        self.odometry.header.frame_id = "world"
+        self.odometry.child_frame_id = "pelvis"
+        self.clock = Clock()
+
+    def fill(self, m) -> None:
+        t = stamp(m.time_ns)
+        self.clock.clock = t
+        js = self.joint_states
+        js.header.stamp = t
+        js.position = m.q_rad.tolist()
+        js.velocity = m.qd_rad_s.tolist()
+        js.effort = m.tau_applied_nm.tolist()
+        for leg in LEGS:
+            _fill_wrench(self.wrenches[f"/sim/{leg}_foot_wrench"], m.foot_wrench_contact[leg], t)
+            _fill_wrench(self.wrenches[f"/sim/{leg}_ankle_wrench"], m.foot_wrench_ankle[leg], t)
+        self.zmp.header.stamp = t
+        p = self.zmp.point
+        p.x, p.y, p.z = (float(v) for v in m.zmp_in_world_m)
+        _fill_odometry(self.odometry, m, t)
 
 
-def wrench_msg(w: np.ndarray, frame_id: str, t: Time) -> WrenchStamped:
-    msg = WrenchStamped()
+def _fill_wrench(msg: WrenchStamped, w: np.ndarray, t: Time) -> None:
     msg.header.stamp = t
-    msg.header.frame_id = frame_id
     f, tq = msg.wrench.force, msg.wrench.torque
     f.x, f.y, f.z, tq.x, tq.y, tq.z = (float(v) for v in w)
-    return msg
 
 
-def foot_wrench_msgs(m, t: Time) -> dict:
-    """{topic: WrenchStamped} for /sim/<leg>_foot_wrench and /sim/<leg>_ankle_wrench."""
-    out = {}
-    for leg in LEGS:
-        out[f"/sim/{leg}_foot_wrench"] = wrench_msg(m.foot_wrench_contact[leg], f"{leg}_sole", t)
-        out[f"/sim/{leg}_ankle_wrench"] = wrench_msg(m.foot_wrench_ankle[leg], f"{leg}_sole", t)
-    return out
-
-
-def zmp_msg(m, t: Time) -> PointStamped:
-    msg = PointStamped()
+def _fill_odometry(msg: Odometry, m, t: Time) -> None:
     msg.header.stamp = t
-    msg.header.frame_id = "world"
-    msg.point.x, msg.point.y, msg.point.z = (float(v) for v in m.zmp_in_world_m)
-    return msg
-
-
-def odometry_msg(m, t: Time) -> Odometry:
-    msg = Odometry()
-    msg.header.stamp = t
-    msg.header.frame_id = "world"
-    msg.child_frame_id = "pelvis"
     p, r = m.pelvis_pos_in_world_m, m.pelvis_rot_in_world
-    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (float(v) for v in p)
-    q = quat_xyzw_from_rot(r)
+    pos = msg.pose.pose.position
+    pos.x, pos.y, pos.z = (float(v) for v in p)
     o = msg.pose.pose.orientation
-    o.x, o.y, o.z, o.w = (float(v) for v in q)
+    o.x, o.y, o.z, o.w = (float(v) for v in quat_xyzw_from_rot(r))
     v = r.T @ m.pelvis_lin_vel_in_world_m_s
     w = r.T @ m.pelvis_ang_vel_in_world_rad_s
     tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
     tl.x, tl.y, tl.z = (float(c) for c in v)
     ta.x, ta.y, ta.z = (float(c) for c in w)
-    return msg
 
 
 def status_msg(t: Time, level: int, message: str, values: dict) -> DiagnosticArray:

@@ -23,6 +23,7 @@ import time
 import numpy as np
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -79,14 +80,20 @@ class SimNode(Node):
         self.duration_ticks = int(math.ceil(self.p["duration_s"] * 1e9 / self.dt_ns - 1e-9)) if self.p["duration_s"] > 0 else 0
         self.status_ticks = max(1, int(round(self.p["status_period_s"] * 1e9 / self.dt_ns)))
 
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
-        self.pub_js = self.create_publisher(JointState, "/joint_states", STREAM_QOS)
-        self.pub_wrench = {t: self.create_publisher(WrenchStamped, t, STREAM_QOS)
+        # No QoS event handlers on the per-tick publishers: each one adds waitables to every
+        # executor wait (measurable per tick); the command subscription keeps its handlers.
+        def pub(msg_type, topic, qos):
+            return self.create_publisher(msg_type, topic, qos,
+                                         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        self.pub_clock = pub(ClockMsg, "/clock", CLOCK_QOS)
+        self.pub_js = pub(JointState, "/joint_states", STREAM_QOS)
+        self.pub_wrench = {t: pub(WrenchStamped, t, STREAM_QOS)
                            for leg in LEGS for t in (f"/sim/{leg}_foot_wrench", f"/sim/{leg}_ankle_wrench")}
-        self.pub_zmp = self.create_publisher(PointStamped, "/sim/zmp", STREAM_QOS)
-        self.pub_odom = self.create_publisher(Odometry, "/sim/pelvis_odometry", STREAM_QOS)
-        self.pub_status = self.create_publisher(DiagnosticArray, "/sim/status", STREAM_QOS)
-        self.pub_urdf = self.create_publisher(String, "/robot_description", LATCHED_QOS)
+        self.pub_zmp = pub(PointStamped, "/sim/zmp", STREAM_QOS)
+        self.pub_odom = pub(Odometry, "/sim/pelvis_odometry", STREAM_QOS)
+        self.pub_status = pub(DiagnosticArray, "/sim/status", STREAM_QOS)
+        self.pub_urdf = pub(String, "/robot_description", LATCHED_QOS)
+        self.out = msgs.MeasurementMessages(self.model.joint_names)
         self.pub_urdf.publish(String(data=self.core.urdf_text))
         self.sub_cmd = self.create_subscription(JointState, "/archie/joint_command", self.on_command, STREAM_QOS)
 
@@ -237,14 +244,15 @@ class SimNode(Node):
     # --- publishing ----------------------------------------------------------------------------
     def _publish(self, m) -> None:
         self.last_measure = m
-        t = msgs.stamp(m.time_ns)
-        self.pub_clock.publish(msgs.clock_msg(m.time_ns))
+        out = self.out
+        self.pub_clock.publish(msgs.clock_msg(m.time_ns))  # first: it releases the next command
         self.t_clock_sent = time.monotonic()
-        self.pub_js.publish(msgs.joint_state_msg(m, self.names, t))
-        for topic, w in msgs.foot_wrench_msgs(m, t).items():
+        out.fill(m)
+        self.pub_js.publish(out.joint_states)
+        for topic, w in out.wrenches.items():
             self.pub_wrench[topic].publish(w)
-        self.pub_zmp.publish(msgs.zmp_msg(m, t))
-        self.pub_odom.publish(msgs.odometry_msg(m, t))
+        self.pub_zmp.publish(out.zmp)
+        self.pub_odom.publish(out.odometry)
 
     def real_time_factor(self) -> float:
         if self.t_start is None:
@@ -275,9 +283,11 @@ class SimNode(Node):
         log(f"{message} (exit {code}); real-time factor {self.real_time_factor():.3g}, missed {self.missed}, "
             f"dropped {self.dropped}")
         self._publish_status(message, 0 if code == EXIT_OK else 2, finished=True, exit_code=code)
+        deadline = time.monotonic() + 2.0
         for pub in [self.pub_status, self.pub_js, self.pub_clock, self.pub_zmp, self.pub_odom, *self.pub_wrench.values()]:
             try:
-                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=2.0))
+                left = max(0.01, deadline - time.monotonic())
+                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=left))
             except Exception:  # noqa: BLE001 - best effort before exit
                 pass
         raise SystemExit(code)
