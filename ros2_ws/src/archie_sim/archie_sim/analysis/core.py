@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -286,27 +287,39 @@ def summarize(run: Run, bag, status: dict, margin_bound_m: float, contact_force_
 
 def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, contact_force_n: float | None = None,
                 progress: bool | None = None, allow_missing: bool = False, csv: bool = True,
-                figures: bool = True) -> dict:
+                figures: bool = True, timings: dict | None = None) -> dict:
     """Analyse the bag at `path`; write into `out_dir`: fig*.png, zmp/com/tracking PNGs,
     csv/<topic>.csv, summary.json, report.md. Returns the summary dict (BagError on bad bags)."""
     out = Path(out_dir)
+    timings = timings if timings is not None else {}
+    clock = time.perf_counter()
+
+    def lap(name):
+        nonlocal clock
+        now = time.perf_counter()
+        timings[name] = now - clock
+        clock = now
     with open_bag(path) as bag:
         warnings = _check_topics(bag, allow_missing)
         tables = read_tables(bag, progress=progress)
+        lap("read")
         robot = PinocchioRobot()
         if contact_force_n is None:
             contact_force_n = CONTACT_FORCE_FRACTION * robot.model.total_mass_kg * robot.model.gravity_m_s2
         run = build_run(tables, robot, contact_force_n)
         status = _status(tables)
         summary = summarize(run, bag, status, margin_bound_m, contact_force_n)
+        lap("dynamics")
     summary["warnings"] = warnings
     out.mkdir(parents=True, exist_ok=True)
-    summary["csv"] = {t: f"csv/{f}" for t, f in export_csv(tables, out / "csv").items()} if csv else {}
     if figures:
         from .figures import make_figures
         summary["figures"] = make_figures(run, robot.model, out, margin_bound_m)
     else:
         summary["figures"] = {}
+    lap("figures")
+    summary["csv"] = {t: f"csv/{f}" for t, f in export_csv(tables, out / "csv").items()} if csv else {}
+    lap("csv")
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
     from .report import write_report
     write_report(summary, out / "report.md")
