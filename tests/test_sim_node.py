@@ -228,6 +228,50 @@ def test_realtime_counts_missing_commands():
 
 
 @pytest.mark.timeout(90)
+def test_realtime_applies_a_command_when_it_arrives_and_holds_it():
+    domain = next_domain_id()
+    cmd = Commander(domain, answer=False)
+    knee = NAMES.index("left_knee")
+    q = MODEL.nominal_joint_positions_rad()
+    q[knee] += 0.05
+    try:
+        with NodeProcess("sim_node", sim_args(time_mode="realtime", duration_s=1.0, start_grace_s=0.2),
+                         env=ros_env(domain)) as sim:
+            wait_for(lambda: len(cmd.clock_ns) > 0, 30.0, "the first /clock")
+            cmd.pub.publish(cmd.command(0, position=q))  # one command, held for the rest of the run
+            assert sim.proc.wait(timeout=40) == 0, sim.log()
+            wait_for(lambda: cmd.final_status() is not None, 5.0, "final /sim/status")
+            status = cmd.final_status()
+            assert status["commands_applied"] == "1"
+            assert int(status["missed_commands"]) == int(status["ticks"]) - 1
+            with cmd.lock:
+                last = np.array(cmd.joint_states[-1].position)
+            assert abs(last[knee] - q[knee]) < 0.01, (last[knee], q[knee])
+    finally:
+        cmd.close()
+
+
+@pytest.mark.timeout(90)
+def test_node_reports_a_fall_and_exits_3():
+    domain = next_domain_id()
+    cmd = Commander(domain, answer=False, command_publisher=False)
+    limp = {f"k{x}_{t}_nm{'s' if x == 'd' else ''}_per_rad": 0.0
+            for x in ("p", "d") for t in ("hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")}
+    try:
+        with NodeProcess("sim_node", sim_args(time_mode="realtime", duration_s=5.0, start_grace_s=0.2, **limp),
+                         env=ros_env(domain)) as sim:
+            assert sim.proc.wait(timeout=40) == 3, sim.log()
+            wait_for(lambda: cmd.final_status() is not None, 5.0, "final /sim/status")
+            status = cmd.final_status()
+            assert status["fallen"] == "true" and "pelvis height" in status["fall_reason"]
+            assert status["exit_code"] == "3" and float(status["sim_time_s"]) < 5.0
+            with cmd.lock:
+                assert cmd.status[-1].status[0].level == b"\x02"
+    finally:
+        cmd.close()
+
+
+@pytest.mark.timeout(90)
 def test_robot_description_reaches_a_late_subscriber_and_bad_params_refuse_start():
     domain = next_domain_id()
     env = ros_env(domain)

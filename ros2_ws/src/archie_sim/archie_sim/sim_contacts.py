@@ -38,6 +38,26 @@ def contact_points_to_world_forces(points) -> tuple[np.ndarray, np.ndarray]:
     return arr[:, 0], forces
 
 
+def contact_wrench_in_frame(points, origin_m, r_world_frame: np.ndarray) -> np.ndarray:
+    """The wrench of pybullet contact points (bodyA = robot, bodyB = ground) on the robot, at
+    `origin_m`, in the frame with rotation R: same result as contact_points_to_world_forces +
+    wrench_at_point_in_frame, in plain floats (a control tick has few points; numpy per point
+    would cost more than the physics)."""
+    fx = fy = fz = mx = my = mz = 0.0
+    ox, oy, oz = float(origin_m[0]), float(origin_m[1]), float(origin_m[2])
+    for c in points:
+        n, d1, d2 = c[7], c[11], c[13]
+        fn, f1, f2 = c[9], c[10], c[12]
+        px, py, pz = c[6][0] - ox, c[6][1] - oy, c[6][2] - oz
+        cx = fn * n[0] + f1 * d1[0] + f2 * d2[0]
+        cy = fn * n[1] + f1 * d1[1] + f2 * d2[1]
+        cz = fn * n[2] + f1 * d1[2] + f2 * d2[2]
+        fx, fy, fz = fx + cx, fy + cy, fz + cz
+        mx, my, mz = mx + py * cz - pz * cy, my + pz * cx - px * cz, mz + px * cy - py * cx
+    rt = r_world_frame.T
+    return np.concatenate([rt @ np.array([fx, fy, fz]), rt @ np.array([mx, my, mz])])
+
+
 def wrench_at_point_in_frame(positions_m: np.ndarray, forces_n: np.ndarray, origin_m: np.ndarray,
                              r_world_frame: np.ndarray) -> np.ndarray:
     """Sum of point forces (world) as a 6-vector (F, M) at `origin_m`, in the frame with rotation R."""

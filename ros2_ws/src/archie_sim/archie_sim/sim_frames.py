@@ -58,8 +58,10 @@ def link_pose_from_inertial(com_pos_m, com_quat_xyzw, local_inertial_pos_m, loca
     T_world_com = T_world_link * T_link_com  =>  T_world_link = T_world_com * inv(T_link_com).
     """
     r_world_com = rot_from_quat_xyzw(com_quat_xyzw)
-    r_link_com = rot_from_quat_xyzw(local_inertial_quat_xyzw)
-    r_world_link = r_world_com @ r_link_com.T
+    if tuple(local_inertial_quat_xyzw) == (0.0, 0.0, 0.0, 1.0):
+        r_world_link = r_world_com
+    else:
+        r_world_link = r_world_com @ rot_from_quat_xyzw(local_inertial_quat_xyzw).T
     p_world_link = np.asarray(com_pos_m, dtype=float) - r_world_link @ np.asarray(local_inertial_pos_m, dtype=float)
     return p_world_link, r_world_link
 
