@@ -142,15 +142,21 @@ def main(argv=None) -> int:
     p.add_argument("--control-rate", type=float, default=200.0)
     p.add_argument("--node", action="store_true", help="also run sim_node in lockstep over DDS")
     p.add_argument("--domain-id", type=int, default=77)
+    p.add_argument("--repeat", type=int, default=3, help="alternate the two core cases this often, keep the best of each")
     a = p.parse_args(argv)
     model = load_model()
     cfg = SimConfig(physics_rate_hz=a.physics_rate, control_rate_hz=a.control_rate).validated()
     n_steps = int(a.sim_seconds * cfg.physics_rate_hz)
-    core, t_step, t_meas, torques, pelvis = bench_core(model, cfg, a.sim_seconds)
-    alone = bench_pybullet_alone(model, cfg, torques, pelvis)
+    best_core, alone = None, float("inf")
+    for _ in range(max(1, a.repeat)):  # interleaved, best of each: the machine is shared and noisy
+        run = bench_core(model, cfg, a.sim_seconds)
+        if best_core is None or run[0] < best_core[0]:
+            best_core = run
+        alone = min(alone, bench_pybullet_alone(model, cfg, run[3], run[4]))
+    core, t_step, t_meas = best_core[:3]
     rtf_alone, rtf_core = a.sim_seconds / alone, a.sim_seconds / core
     print(f"robot: Archie ({model.total_mass_kg:.3f} kg), physics {cfg.physics_rate_hz:g} Hz, control "
-          f"{cfg.control_rate_hz:g} Hz, {a.sim_seconds:g} s simulated")
+          f"{cfg.control_rate_hz:g} Hz, {a.sim_seconds:g} s simulated, best of {max(1, a.repeat)}")
     print(f"{'case':<44}{'physics steps/s':>16}{'real-time factor':>18}")
     print(f"{'pybullet alone (replayed torques, no reads)':<44}{n_steps / alone:>16.0f}{rtf_alone:>18.2f}")
     print(f"{'SimCore (servo every step + measurements)':<44}{n_steps / core:>16.0f}{rtf_core:>18.2f}")
