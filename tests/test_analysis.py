@@ -11,7 +11,7 @@ import pytest
 from matplotlib.path import Path as MplPath
 
 from archie_sim.analysis import analyze_bag
-from archie_sim.analysis.support import convex_hull, signed_margin, sole_corners_xy
+from archie_sim.analysis.support import convex_hull, signed_margin, sole_corner_heights_m, sole_corners_xy
 from archie_sim.bag_synthetic import synthetic_walk, write_synthetic_bag
 from archie_sim.bag_topics import SUITE_TOPICS
 from ros_helpers import VENV_BIN
@@ -88,7 +88,8 @@ def test_zmp_margin_against_an_independent_polygon_check(analysed, walk):
         qc = robot.configuration(walk.pelvis_pos_meas[k], walk.pelvis_quat_meas[k], walk.q_meas[k])
         soles = robot.sole_poses(qc)
         corners = [sole_corners_xy(R, p, m.sole_length_m, m.sole_width_m) for leg, (R, p) in soles.items()
-                   if walk.wrench_meas[leg][k][2] > 0.05 * m.total_mass_kg * m.gravity_m_s2]
+                   if walk.wrench_meas[leg][k][2] > 0.01 * m.total_mass_kg * m.gravity_m_s2
+                   or np.max(np.abs(sole_corner_heights_m(R, p, m.sole_length_m, m.sole_width_m))) <= 0.001]
         hull = convex_hull(np.concatenate(corners))
         z = walk.zmp_meas[k, :2]
         inside = MplPath(np.vstack([hull, hull[:1]])).contains_point(z)
@@ -157,3 +158,21 @@ def test_cli_wrong_type_for_a_suite_topic(tmp_path):
     r = subprocess.run([str(VENV_BIN / "archie_analyze"), str(bag)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "/joint_states has type std_msgs/msg/String, expected sensor_msgs/msg/JointState" in r.stderr
+
+
+def test_a_flat_unloaded_foot_supports_a_lifted_one_does_not():
+    """In simulation a foot standing flat beside a loaded one often carries exactly 0 N: it
+    still belongs to the support polygon; a lifted or tilted foot without load does not."""
+    from archie_sim.analysis.support import supporting
+    eye = np.eye(3)
+    tilt = np.array([[np.cos(0.1), 0, np.sin(0.1)], [0, 1, 0], [-np.sin(0.1), 0, np.cos(0.1)]])
+    R = np.stack([eye, eye, tilt, eye, eye])
+    p = np.array([[0, 0.07, 0.0], [0, 0.07, 0.0004], [0, 0.07, 0.0], [0, 0.07, 0.02], [0, 0.07, 0.02]])
+    fz = np.array([0.0, 0.0, 0.0, 0.0, 5.0])
+    got = supporting(R, p, fz, 0.18, 0.10, force_n=0.4, height_m=0.001)
+    assert got.tolist() == [True, True, False, False, True]
+    # and the margin of a CoP between two flat feet is measured to the hull of both
+    feet = [sole_corners_xy(eye, np.array([0, y, 0.0]), 0.18, 0.10) for y in (0.07, -0.07)]
+    hull = convex_hull(np.concatenate(feet))
+    assert signed_margin(np.array([0.014, 0.025]), hull) == pytest.approx(0.09 - 0.014)
+    assert signed_margin(np.array([0.0, 0.13]), hull) == pytest.approx(-0.01)

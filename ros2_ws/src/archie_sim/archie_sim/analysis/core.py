@@ -14,7 +14,7 @@ from ..bag_topics import SUITE_TOPICS
 from .kinematics import LEGS, PinocchioRobot
 from .series import (absmax, joint_matrix, match_stamps, odometry_pose, point_xyz, pose_stamped, rms, take,
                      unique_by_stamp, wrench6)
-from .support import convex_hull, signed_margin, sole_corners_xy
+from .support import convex_hull, signed_margin, sole_corners_xy, supporting
 from .tables import export_csv, read_tables
 from .torques import recompute_torques
 
@@ -23,7 +23,8 @@ REQUIRED_TOPICS = ("/joint_states", "/gait/joint_reference", "/archie/joint_comm
                    "/sim/left_foot_wrench", "/sim/right_foot_wrench", "/sim/zmp", "/gait/zmp_reference",
                    "/dynamics/zmp")
 DEFAULT_MARGIN_BOUND_M = 0.02
-CONTACT_FORCE_FRACTION = 0.05     # a foot supports when Fz > 5 % of the robot's weight
+CONTACT_FORCE_FRACTION = 0.01     # a foot supports when Fz > 1 % of the robot's weight ...
+CONTACT_HEIGHT_M = 0.001          # ... or when its sole lies flat within 1 mm of the ground
 
 
 @dataclass
@@ -115,13 +116,18 @@ def _status(tables) -> dict:
                 if levels[i] >= 2 and ("fall" in m.lower() or "fell" in m.lower()):
                     fell[i] = True
                     res["fall_message"] = res["fall_message"] or m
+    for key in tab.text:
+        if key.endswith(".fall_reason"):
+            reasons = [r for r in tab.text_column(key) if r]
+            if reasons and fell.any():
+                res["fall_message"] = reasons[0]
     res["fell"] = bool(fell.any())
     if fell.any():
         res["fall_time_ns"] = int(stamps[np.argmax(fell)])
     return res
 
 
-def build_run(tables, robot: PinocchioRobot, contact_force_n: float) -> Run:
+def build_run(tables, robot: PinocchioRobot, contact_force_n: float, contact_height_m: float = CONTACT_HEIGHT_M) -> Run:
     model = robot.model
     names = model.joint_names
     js = tables["/joint_states"]
@@ -170,7 +176,8 @@ def build_run(tables, robot: PinocchioRobot, contact_force_n: float) -> Run:
         for leg, (R, p) in robot.sole_poses(qc).items():
             sole_pose[leg][0][k], sole_pose[leg][1][k] = R, p
         com[k] = robot.com_in_world_m(qc)
-    in_contact = {leg: np.nan_to_num(wrench[leg][:, 2]) > contact_force_n for leg in LEGS}
+    in_contact = {leg: supporting(sole_pose[leg][0], sole_pose[leg][1], wrench[leg][:, 2], model.sole_length_m,
+                                  model.sole_width_m, contact_force_n, contact_height_m) for leg in LEGS}
 
     margin = {src: np.full(n, np.nan) for src in zmp}
     polygons = []
@@ -269,6 +276,7 @@ def summarize(run: Run, bag, status: dict, margin_bound_m: float, contact_force_
         "zmp_measured_vs_planned": zmp_dev,
         "share_without_support": float(np.mean(~any_contact)) if len(any_contact) else None,
         "contact_force_threshold_n": contact_force_n,
+        "contact_height_m": CONTACT_HEIGHT_M,
         "peak_torque_nm": _per_joint(names, absmax(run.tau_applied)),
         "peak_feedforward_torque_nm": _per_joint(names, absmax(run.tau_ff)),
         "feedforward_vs_applied": _diff_stats(names, run.tau_ff, run.tau_applied),

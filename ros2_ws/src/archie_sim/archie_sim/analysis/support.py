@@ -1,9 +1,12 @@
 """Support polygon and ZMP margin (ROS-free).
 
 Soles are rectangles sole_length x sole_width centred on the sole frames (FK of the measured
-state); a foot supports when its measured normal force exceeds a threshold. The polygon is
-the convex hull of the supporting soles' corners; the margin of a point is its signed
-distance to the polygon boundary (positive inside, m)."""
+state). A foot supports when it is on the ground: its sole lies flat on it (every corner
+within `contact_height_m` of z = 0) or its measured normal force exceeds a threshold. (Force
+alone is not enough: a simulated foot standing flat beside a loaded one often carries exactly
+0 N, yet it is part of the support: the CoP can move onto it.) The polygon is the convex hull
+of the supporting soles' corners; the margin of a point is its signed distance to the polygon
+boundary (positive inside, m)."""
 from __future__ import annotations
 
 import numpy as np
@@ -14,6 +17,24 @@ def sole_corners_xy(R: np.ndarray, p: np.ndarray, length_m: float, width_m: floa
     hl, hw = length_m / 2, width_m / 2
     local = np.array([[hl, hw, 0], [-hl, hw, 0], [-hl, -hw, 0], [hl, -hw, 0]])
     return (local @ R.T + p)[:, :2]
+
+
+def sole_corner_heights_m(R: np.ndarray, p: np.ndarray, length_m: float, width_m: float) -> np.ndarray:
+    """(4,) world z of the sole rectangle corners."""
+    hl, hw = length_m / 2, width_m / 2
+    local = np.array([[hl, hw, 0], [-hl, hw, 0], [-hl, -hw, 0], [hl, -hw, 0]])
+    return (local @ R.T + p)[:, 2]
+
+
+def supporting(R_all: np.ndarray, p_all: np.ndarray, fz_n: np.ndarray, length_m: float, width_m: float,
+               force_n: float, height_m: float) -> np.ndarray:
+    """(N,) bool: the foot supports (flat within height_m of the ground, or normal force > force_n)."""
+    n = len(fz_n)
+    flat = np.zeros(n, dtype=bool)
+    for k in range(n):
+        if np.all(np.isfinite(p_all[k])) and np.all(np.isfinite(R_all[k])):
+            flat[k] = np.max(np.abs(sole_corner_heights_m(R_all[k], p_all[k], length_m, width_m))) <= height_m
+    return flat | (np.nan_to_num(fz_n) > force_n)
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
