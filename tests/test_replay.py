@@ -152,3 +152,56 @@ def test_not_a_bag_refused(tmp_path):
         proc.proc.wait(30)
     log = proc.log_path.read_text()
     assert proc.proc.returncode != 0 and "not a rosbag2 bag" in log and "Traceback" not in log
+
+
+def test_header_timing_orders_by_stamp_and_keeps_ties_in_recorded_order():
+    from archie_sim.bag_replay import header_timed, leading_stamp_ns, leads_with_stamp
+    from archie_sim.bag_writer import jazzy_typestore
+    ts = jazzy_typestore()
+    H = ts.types["std_msgs/msg/Header"]
+    T = ts.types["builtin_interfaces/msg/Time"]
+
+    def hdr(ns, frame):
+        return ts.serialize_cdr(H(stamp=T(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=frame), "std_msgs/msg/Header")
+    assert leading_stamp_ns(hdr(5_005_000_000, "x")) == 5_005_000_000
+    assert leads_with_stamp(ts, "sensor_msgs/msg/JointState") and leads_with_stamp(ts, "rosgraph_msgs/msg/Clock")
+    assert not leads_with_stamp(ts, "std_msgs/msg/String")
+    # receive times swapped ticks across topics (a recorder's sim clock racing the data)
+    msgs = [("/a", 10, hdr(20, "a2")), ("/b", 10, hdr(10, "b1")), ("/a", 11, hdr(10, "a1")),
+            ("/s", 15, b"\x00\x01\x00\x00" + b"\x00" * 8), ("/b", 30, hdr(20, "b2"))]
+    out = header_timed(msgs, {"/a", "/b"})
+    assert [(t, topic) for topic, t, _ in out] == [(10, "/b"), (10, "/a"), (15, "/s"), (20, "/a"), (20, "/b")]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(150)
+def test_torque_node_reruns_against_a_replayed_reference(tmp_path, source_bag):
+    """A node under use_sim_time re-run against a recording: the torque node answers every
+    replayed reference tick (trajectory + phase + pelvis, /clock from the bag) with one
+    command of the same stamp and the reference's positions."""
+    domain = next_domain_id()
+    env = ros_env(domain)
+    for sub in ("torque", "rec", "play"):
+        (tmp_path / sub).mkdir()
+    bag2 = tmp_path / "bag2"
+    refs = ["/gait/joint_trajectory", "/gait/support_phase", "/gait/pelvis_reference"]
+    with NodeProcess("torque_node", ["--ros-args", "-p", "use_sim_time:=true"], env=env, log_dir=tmp_path / "torque"):
+        with NodeProcess("recorder_node", ["--ros-args", "-p", f"output_dir:={bag2}", "-p", "use_sim_time:=true",
+                                           "-p", "topics:=['/archie/joint_command']"], env=env,
+                         log_dir=tmp_path / "rec") as rec:
+            with NodeProcess("replay_node", ["--ros-args", "-p", f"bag_path:={source_bag}", "-p", "timing:=header",
+                                             "-p", "rate:=2.0", "-p", "wait_for_subscribers:=1",
+                                             "-p", "topics:=[" + ",".join(f"'{t}'" for t in refs) + "]"],
+                             env=env, log_dir=tmp_path / "play") as play:
+                assert play.proc.wait(90) == 0
+            time.sleep(1.0)                   # the last commands reach the recorder
+            assert rec.stop() == 0
+    with open_bag(source_bag) as b:
+        ref = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.points[0].positions)
+               for _, _, m in b.messages(["/gait/joint_trajectory"])}
+    with open_bag(bag2) as b:
+        cmd = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.position)
+               for _, _, m in b.messages(["/archie/joint_command"])}
+    assert sorted(cmd) == sorted(ref)
+    for stamp, q in ref.items():
+        assert cmd[stamp] == pytest.approx(q)

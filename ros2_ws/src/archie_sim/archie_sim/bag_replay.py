@@ -8,6 +8,7 @@ still see e.g. /robot_description.
 """
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
 from typing import Iterable, Iterator
 
@@ -21,12 +22,15 @@ class ReplayOptions:
     topics: tuple = ()                 # empty: every topic of the bag
     loop: bool = False
     publish_clock: bool = True         # /clock from playback time (the recorded /clock is then not replayed)
+    timing: str = "receive"            # 'receive': bag (receive) times, like ros2 bag play; 'header': header stamps
 
     def validated(self) -> "ReplayOptions":
         if not (self.rate > 0 and self.rate <= 1000):
             raise ValueError(f"parameter rate: {self.rate} must be in (0, 1000]")
         if not self.start_offset_s >= 0:
             raise ValueError(f"parameter start_offset_s: {self.start_offset_s} must be >= 0")
+        if self.timing not in ("receive", "header"):
+            raise ValueError(f"parameter timing: {self.timing!r}, expected 'receive' or 'header'")
         return self
 
 
@@ -54,6 +58,45 @@ def replay_topics(bag_topics: dict, options: ReplayOptions) -> dict[str, tuple[s
         qos = from_rosbags_qos(profiles[0], t) if profiles else topic_qos(t)
         out[t] = (info.msgtype, qos)
     return out
+
+
+def leads_with_stamp(typestore, msgtype: str) -> bool:
+    """True if the type's CDR starts with a builtin_interfaces/Time (a std_msgs/Header first
+    field, a Header itself, rosgraph_msgs/Clock)."""
+    seen = 0
+    while msgtype in typestore.fielddefs and seen < 4:
+        fields = typestore.fielddefs[msgtype][1]
+        if not fields or fields[0][1][0].name != "NAME":
+            return False
+        msgtype = fields[0][1][1]
+        if msgtype == "builtin_interfaces/msg/Time":
+            return True
+        seen += 1
+    return False
+
+
+def leading_stamp_ns(cdr: bytes) -> int | None:
+    """The Time at the start of a CDR payload (after the 4-byte encapsulation header)."""
+    if len(cdr) < 12:
+        return None
+    fmt = "<iI" if cdr[1] & 1 else ">iI"        # CDR_LE / CDR_BE
+    sec, nsec = struct.unpack_from(fmt, cdr, 4)
+    if nsec >= 1_000_000_000:
+        return None
+    return sec * 1_000_000_000 + nsec
+
+
+def header_timed(messages: Iterable[tuple[str, int, bytes]], stamped_topics: set[str]) -> list[tuple[str, int, bytes]]:
+    """Messages re-timed by their header stamps (topics in `stamped_topics`; others keep
+    their bag time), sorted by time; equal times keep the recorded order. Under sim time a
+    recorder stamps a message of tick k with the /clock it has seen, which races with the
+    data, so receive times can swap ticks across topics; header stamps are the ticks."""
+    out = []
+    for i, (topic, t, data) in enumerate(messages):
+        s = leading_stamp_ns(data) if topic in stamped_topics else None
+        out.append((s if s is not None else t, i, topic, data))
+    out.sort(key=lambda x: (x[0], x[1]))
+    return [(topic, t, data) for t, _, topic, data in out]
 
 
 def schedule(messages: Iterable[tuple[str, int, bytes]], start_ns: int, options: ReplayOptions,

@@ -13,7 +13,7 @@ import threading
 import time
 
 from .bag_reader import BagError, open_bag
-from .bag_replay import ReplayOptions, playback_time_ns, replay_topics, schedule
+from .bag_replay import ReplayOptions, header_timed, leads_with_stamp, playback_time_ns, replay_topics, schedule
 from .recorder_node import message_class, rclpy_qos
 
 PARAMS = [
@@ -21,6 +21,8 @@ PARAMS = [
     ("rate", 1.0, "playback speed factor, (0, 1000]"),
     ("start_offset_s", 0.0, "skip this many seconds of the bag's start (>= 0)"),
     ("loop", False, "start again at the end"),
+    ("timing", "receive", "'receive': recorded (receive) times, like ros2 bag play; 'header': header stamps "
+                          "(tick times) for stamped messages, to re-run nodes against a lockstep recording"),
     ("publish_clock", True, "publish /clock from the playback (bag) time"),
     ("clock_rate_hz", 200.0, "/clock publication rate while playing (1..10000 Hz)"),
     ("start_delay_s", 0.5, "wall seconds to wait before playing (discovery), 0..60"),
@@ -50,7 +52,7 @@ def _make_node():
                 if not p["bag_path"]:
                     raise ValueError("parameter bag_path: empty (give the bag directory)")
                 self.options = ReplayOptions(float(p["rate"]), float(p["start_offset_s"]), topics, bool(p["loop"]),
-                                             bool(p["publish_clock"])).validated()
+                                             bool(p["publish_clock"]), str(p["timing"])).validated()
                 if not 1.0 <= float(p["clock_rate_hz"]) <= 10000.0:
                     raise ValueError(f"parameter clock_rate_hz: {p['clock_rate_hz']} outside 1..10000")
                 if not 0.0 <= float(p["start_delay_s"]) <= 60.0:
@@ -68,6 +70,7 @@ def _make_node():
                 raise SystemExit(2) from None
             self.pubs = {t: self.create_publisher(classes[t], t, rclpy_qos(q)) for t, (_, q) in self.plan.items()}
             self.latched = {t for t, (_, q) in self.plan.items() if q.durability == "transient_local"}
+            self.stamped = {t for t, (m, _) in self.plan.items() if leads_with_stamp(self.bag.typestore, m)}
             self.clock_pub = None
             if self.options.publish_clock:
                 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -134,6 +137,9 @@ def _make_node():
                     self._last_clock_wall = -1e9
                     self._last_clock_ns = -1
                     msgs = ((t, tm, d) for t, _, tm, d in self.bag.raw_messages(list(self.pubs)))
+                    if self.options.timing == "header":
+                        msgs = header_timed(msgs, self.stamped)
+                        start_ns = min(self.bag.start_ns, msgs[0][1]) if msgs else self.bag.start_ns
                     for item in schedule(msgs, start_ns, self.options, self.latched):
                         self._sleep_until(t0_wall + item.wall_offset_s, t0_wall, start_ns, item.bag_time_ns)
                         if self._stop.is_set():

@@ -5,6 +5,7 @@ replay_node:
     start_offset_s: 0.0
     topics: [""]
     loop: false
+    timing: receive
     publish_clock: true
     clock_rate_hz: 200.0
     start_delay_s: 0.5
