@@ -1,0 +1,188 @@
+"""`archie_walk`: the main job. Starts the hardware stand-in, the gait node, the torque node
+and the recorder as separate processes talking over DDS on localhost, walks the robot,
+closes the bag, analyses it and writes a run folder:
+
+    runs/<stamp>/bag/            rosbag2 (mcap by default)
+    runs/<stamp>/params/         the parameter files each node was started with
+    runs/<stamp>/logs/           each process's output
+    runs/<stamp>/analysis/       figures, CSVs, report.md, summary.json (archie_analyze)
+    runs/<stamp>/summary.json    distance, fell, worst ZMP margin, peak torques, real-time factor
+    runs/<stamp>/summary.md
+
+Exit status 0 only if the robot walked forward at least `--min-distance` (default: the
+planned distance minus 5 cm, i.e. 0.55 m for the paper's 0.60 m walk) and did not fall.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+import yaml
+
+from .walk_summary import format_summary_md, run_summary
+
+EXIT_OK, EXIT_WALK_FAILED, EXIT_PIPELINE_FAILED = 0, 1, 2
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="archie_walk", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--steps", type=int, default=2, help="number of forward steps before the closing step (default 2, the paper's example)")
+    p.add_argument("--step-length", type=float, nargs="+", default=[0.30],
+                   help="step length(s) in m: one value for all steps or one per step (default 0.30)")
+    p.add_argument("--time-mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--gui", action="store_true", help="pybullet GUI (needs a display)")
+    p.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
+    p.add_argument("--out", type=Path, default=None, help="run folder (default runs/<date-time>)")
+    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: random 1..100)")
+    p.add_argument("--min-distance", type=float, default=None, help="success threshold in m (default: planned distance - 0.05)")
+    p.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit of the walk in s")
+    p.add_argument("--no-analysis", action="store_true", help="skip the figures (summary still written)")
+    a = p.parse_args(argv)
+    if a.steps < 1:
+        p.error("--steps must be at least 1")
+    if len(a.step_length) not in (1, a.steps):
+        p.error(f"--step-length takes 1 or {a.steps} values")
+    if any(not 0.0 < s <= 0.45 for s in a.step_length):
+        p.error("--step-length values must be in (0, 0.45] m")
+    return a
+
+
+class Processes:
+    """The node processes of one run; all are stopped by PID however the run ends."""
+
+    def __init__(self, env: dict, log_dir: Path):
+        self.env, self.log_dir, self.procs = env, log_dir, {}
+
+    def start(self, name: str, exe: str, params_file: Path) -> subprocess.Popen:
+        log = open(self.log_dir / f"{name}.log", "wb")
+        cmd = [str(Path(sys.executable).parent / exe), "--ros-args", "--params-file", str(params_file)]
+        proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.procs[name] = (proc, log)
+        return proc
+
+    def stop(self, name: str, timeout: float = 20.0) -> int | None:
+        proc, log = self.procs.pop(name, (None, None))
+        if proc is None:
+            return None
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(5)
+        log.close()
+        return proc.returncode
+
+    def stop_all(self):
+        for name in list(self.procs):
+            self.stop(name)
+
+
+def _wait_for_graph(env: dict, checks: dict[str, int], timeout: float) -> None:
+    """Block until each topic has at least the given number of subscribers (DDS discovery)."""
+    code = (
+        "import sys, time, json, rclpy\n"
+        "rclpy.init(); n = rclpy.create_node('archie_walk_probe')\n"
+        f"checks = json.loads({json.dumps(json.dumps(checks))}); deadline = time.monotonic() + {timeout}\n"
+        "while time.monotonic() < deadline:\n"
+        "    rclpy.spin_once(n, timeout_sec=0.1)\n"
+        "    missing = {t: c for t, c in checks.items() if n.count_subscribers(t) < c}\n"
+        "    if not missing: sys.exit(0)\n"
+        "print('still waiting for subscribers:', missing); sys.exit(1)\n")
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=timeout + 30)
+    if r.returncode != 0:
+        raise RuntimeError(f"nodes did not come up: {r.stdout.strip()} {r.stderr.strip()[-500:]}")
+
+
+def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path) -> dict[str, dict]:
+    """Parameter files for the four nodes (ROS params-file layout)."""
+    lengths = a.step_length * a.steps if len(a.step_length) == 1 else a.step_length
+    sim_time = {"use_sim_time": True}
+    return {
+        "sim": {"sim_node": {"ros__parameters": {
+            "time_mode": a.time_mode, "gui": bool(a.gui), "duration_s": float(plan_duration_s + 1.0)}}},
+        "gait": {"gait_node": {"ros__parameters": {
+            **sim_time, "autostart": True, "step_lengths_m": [float(x) for x in lengths]}}},
+        "torque": {"torque_node": {"ros__parameters": dict(sim_time)}},
+        "recorder": {"recorder_node": {"ros__parameters": {
+            **sim_time, "output_dir": str(bag_dir), "storage": a.storage}}},
+    }
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    from archie_description import load_model
+    from archie_gait import GaitParams, plan_walk
+
+    model = load_model()
+    lengths = a.step_length * a.steps if len(a.step_length) == 1 else a.step_length
+    plan = plan_walk(model, GaitParams(step_lengths_m=tuple(lengths)))
+    planned_distance = float(sum(lengths))
+    min_distance = a.min_distance if a.min_distance is not None else planned_distance - 0.05
+
+    run = a.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+    for sub in ("params", "logs"):
+        (run / sub).mkdir(parents=True, exist_ok=True)
+    bag_dir = run / "bag"
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(a.domain_id if a.domain_id is not None else random.randint(1, 100))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("ROS_LOG_DIR", str(run / "logs" / "ros"))
+    env["PYTHONUNBUFFERED"] = "1"
+
+    params = node_parameters(a, plan.duration_s, bag_dir)
+    files = {}
+    for name, content in params.items():
+        files[name] = run / "params" / f"{name}.yaml"
+        files[name].write_text(yaml.safe_dump(content, sort_keys=False))
+
+    print(f"[archie_walk] run folder {run}  (ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, {a.time_mode}, "
+          f"{len(lengths)} steps {lengths} m, plan {plan.duration_s:.2f} s)", flush=True)
+    procs = Processes(env, run / "logs")
+    sim_code = None
+    wall = 0.0
+    try:
+        procs.start("recorder", "recorder_node", files["recorder"])
+        procs.start("torque", "torque_node", files["torque"])
+        procs.start("gait", "gait_node", files["gait"])
+        _wait_for_graph(env, {"/joint_states": 1, "/gait/joint_trajectory": 2, "/archie/joint_command": 1}, 60.0)
+        t0 = time.monotonic()
+        sim = procs.start("sim", "sim_node", files["sim"])
+        try:
+            sim_code = sim.wait(a.timeout)
+        except subprocess.TimeoutExpired:
+            print(f"[archie_walk] walk did not finish within {a.timeout} s", file=sys.stderr)
+        wall = time.monotonic() - t0
+    except RuntimeError as exc:
+        print(f"[archie_walk] {exc}", file=sys.stderr)
+    finally:
+        procs.stop("sim")
+        recorder_code = procs.stop("recorder")
+        procs.stop_all()
+    if not (bag_dir / "metadata.yaml").exists():
+        print(f"[archie_walk] no bag written (recorder exit {recorder_code}); see {run / 'logs'}", file=sys.stderr)
+        return EXIT_PIPELINE_FAILED
+
+    summary = run_summary(bag_dir, run / "analysis", analysis=not a.no_analysis, wall_time_s=wall)
+    summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
+                    "sim_exit_code": sim_code, "time_mode": a.time_mode, "step_lengths_m": list(lengths)})
+    ok = (not summary["fell"]) and summary["distance_walked_m"] >= min_distance and sim_code == 0
+    summary["success"] = bool(ok)
+    (run / "summary.json").write_text(json.dumps(summary, indent=2))
+    (run / "summary.md").write_text(format_summary_md(summary))
+    print(format_summary_md(summary))
+    return EXIT_OK if ok else EXIT_WALK_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,50 @@
+"""The walk command's run summary: the analysis of the run's bag (archie_analyze's numbers,
+so the two always agree) reduced to what a run is judged by."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .analysis import analyze_bag
+
+KEYS = ("distance_walked_m", "fell", "fall_message", "worst_zmp_margin_m", "zmp_margin_bound_m",
+        "share_margin_above_bound", "zmp_measured_vs_planned", "peak_torque_nm", "feedforward_vs_applied",
+        "tracking", "real_time_factor", "missed_commands", "duration_s", "message_counts")
+
+
+def run_summary(bag_dir: Path, analysis_dir: Path, analysis: bool, wall_time_s: float) -> dict:
+    """Analyse the bag (figures unless `analysis` is False) and keep the judged fields.
+
+    wall_time_s: wall time of the simulated walk, for the real-time factor when the bag's
+    /sim/status has none."""
+    full = analyze_bag(bag_dir, analysis_dir, figures=analysis, csv=analysis, progress=False)
+    summary = {k: full.get(k) for k in KEYS}
+    if summary["real_time_factor"] is None and wall_time_s > 0:
+        summary["real_time_factor"] = full["duration_s"] / wall_time_s
+    summary["wall_time_s"] = wall_time_s
+    summary["bag"] = str(bag_dir)
+    summary["analysis_dir"] = str(analysis_dir) if analysis else None
+    return summary
+
+
+def format_summary_md(s: dict) -> str:
+    """Human-readable summary (Markdown)."""
+    def f(x, fmt="{:.3f}"):
+        return "n/a" if x is None else fmt.format(x)
+    lines = ["# Archie walk", "",
+             f"- result: **{'success' if s.get('success') else 'FAILED'}**",
+             f"- distance walked: {f(s['distance_walked_m'])} m (required {f(s.get('min_distance_m'))} m, planned {f(s.get('planned_distance_m'))} m)",
+             f"- fell: {s['fell']}" + (f" ({s['fall_message']})" if s.get("fall_message") else ""),
+             f"- worst ZMP margin (measured CoP to support polygon edge): {f(s['worst_zmp_margin_m'])} m; "
+             f"share of the walk above {f(s['zmp_margin_bound_m'])} m: {f(s['share_margin_above_bound'], '{:.1%}')}",
+             f"- real-time factor: {f(s['real_time_factor'], '{:.2f}')} (sim {f(s['duration_s'], '{:.2f}')} s in wall {f(s['wall_time_s'], '{:.2f}')} s)",
+             f"- missed commands: {s['missed_commands']}", "",
+             "| joint | peak applied torque [N m] | tracking RMS [rad] | feedforward vs applied RMS [N m] |",
+             "|---|---|---|---|"]
+    peak = s.get("peak_torque_nm") or {}
+    track = (s.get("tracking") or {}).get("rms_rad", {})
+    ffa = (s.get("feedforward_vs_applied") or {}).get("rms_nm", {})
+    for name in peak:
+        lines.append(f"| {name} | {f(peak.get(name), '{:.2f}')} | {f(track.get(name), '{:.4f}')} | {f(ffa.get(name), '{:.3f}')} |")
+    if s.get("analysis_dir"):
+        lines += ["", f"Figures and the full report: {s['analysis_dir']}/report.md"]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,131 @@
+"""The closed-loop walk (issue 5): simulator, gait, torque node and recorder as separate
+processes over DDS on localhost, run by the main command `archie_walk`.
+
+Stated bounds (README, "The walk"):
+- the paper's walk (2 x 30 cm + closing step) ends >= 0.55 m ahead without a fall;
+- the measured ZMP (centre of pressure) stays >= MARGIN_BOUND_M inside the support polygon for
+  at least MARGIN_SHARE of the walk, and never comes closer than MIN_WORST_MARGIN_M to the edge;
+- the applied torques follow the torque node's feedforward within TAU_RMS_BOUND_NM (RMS per joint);
+- the bag reads back with rosbags and with the independent mcap reader, every stream complete.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ros_helpers import next_domain_id, ros_env
+
+MARGIN_BOUND_M = 0.02
+MARGIN_SHARE = 0.99
+MIN_WORST_MARGIN_M = 0.01
+TAU_RMS_BOUND_NM = 0.5
+STREAMS_PER_TICK = ("/joint_states", "/archie/joint_command", "/gait/joint_trajectory", "/gait/support_phase",
+                    "/dynamics/zmp", "/sim/left_foot_wrench", "/sim/zmp", "/sim/pelvis_odometry")
+
+
+def run_walk(out: Path, *args: str, timeout: float = 900) -> tuple[int, dict, str]:
+    exe = Path(sys.executable).parent / "archie_walk"
+    r = subprocess.run([str(exe), "--out", str(out), "--domain-id", str(next_domain_id()), *args],
+                       env=ros_env(), capture_output=True, text=True, timeout=timeout)
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
+    return r.returncode, summary, r.stdout + r.stderr
+
+
+@pytest.fixture(scope="module")
+def paper_walk(tmp_path_factory):
+    out = tmp_path_factory.mktemp("walk") / "run"
+    code, summary, log = run_walk(out)
+    return out, code, summary, log
+
+
+@pytest.mark.timeout(1000)
+def test_paper_walk_succeeds(paper_walk):
+    out, code, s, log = paper_walk
+    assert code == 0, log[-4000:]
+    assert s["success"] and not s["fell"]
+    assert s["distance_walked_m"] >= 0.55
+    assert s["missed_commands"] == 0
+    for f in ("fig2_joint_angles_right.png", "fig3_joint_angles_left.png", "fig6_joint_torques_left.png",
+              "fig7_joint_torques_right.png", "zmp_top_view.png", "report.md"):
+        assert (out / "analysis" / f).is_file(), f
+
+
+@pytest.mark.timeout(1000)
+def test_paper_walk_zmp_margin_and_torque_tracking(paper_walk):
+    _, _, s, _ = paper_walk
+    assert s["share_margin_above_bound"] >= MARGIN_SHARE, s["share_margin_above_bound"]
+    assert s["zmp_margin_bound_m"] == pytest.approx(MARGIN_BOUND_M)
+    assert s["worst_zmp_margin_m"] > MIN_WORST_MARGIN_M, s["worst_zmp_margin_m"]
+    rms = s["feedforward_vs_applied"]["rms_nm"]
+    assert max(rms.values()) < TAU_RMS_BOUND_NM, rms
+
+
+@pytest.mark.timeout(1000)
+def test_paper_walk_bag_reads_back_with_rosbags_and_mcap(paper_walk):
+    out, _, s, _ = paper_walk
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    bag = out / "bag"
+    with AnyReader([bag]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        for conn, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic == "/joint_states"][:1]):
+            msg = reader.deserialize(raw, conn.msgtype)
+            assert len(msg.name) == 10 and np.all(np.isfinite(msg.position))
+            break
+    ticks = counts["/joint_states"]
+    assert ticks == s["message_counts"]["/joint_states"]
+    assert ticks >= 0.95 * s["duration_s"] * 200
+    for topic in STREAMS_PER_TICK:
+        assert abs(counts[topic] - ticks) <= 2, (topic, counts[topic], ticks)
+    assert counts["/robot_description"] == 1
+    mcap_counts: dict[str, int] = {}
+    files = sorted(bag.glob("*.mcap"))
+    assert files
+    for f in files:
+        with open(f, "rb") as fh:
+            for _, channel, _ in make_reader(fh).iter_messages():
+                mcap_counts[channel.topic] = mcap_counts.get(channel.topic, 0) + 1
+    assert mcap_counts == counts
+
+
+def _joint_states(bag: Path) -> list[tuple[int, tuple]]:
+    from rosbags.highlevel import AnyReader
+    out = []
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/joint_states"]
+        for conn, _, raw in reader.messages(connections=conns):
+            m = reader.deserialize(raw, conn.msgtype)
+            out.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
+                        tuple(m.position), tuple(m.velocity), tuple(m.effort)))
+    return out
+
+
+@pytest.mark.timeout(1000)
+def test_lockstep_runs_are_deterministic(paper_walk, tmp_path):
+    out, code, _, _ = paper_walk
+    assert code == 0
+    code2, _, log = run_walk(tmp_path / "again", "--no-analysis")
+    assert code2 == 0, log[-3000:]
+    first, second = _joint_states(out / "bag"), _joint_states(tmp_path / "again" / "bag")
+    assert len(first) == len(second) > 100
+    assert first == second
+
+
+@pytest.mark.timeout(1500)
+def test_ten_step_walk_succeeds(tmp_path):
+    code, s, log = run_walk(tmp_path / "ten", "--steps", "10", "--no-analysis")
+    assert code == 0, log[-4000:]
+    assert s["distance_walked_m"] >= 3.0 - 0.05 and not s["fell"]
+
+
+@pytest.mark.timeout(300)
+def test_walk_rejects_bad_options(tmp_path):
+    exe = Path(sys.executable).parent / "archie_walk"
+    r = subprocess.run([str(exe), "--out", str(tmp_path / "x"), "--step-length", "-0.3"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--step-length" in r.stderr and "Traceback" not in r.stderr
