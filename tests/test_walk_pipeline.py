@@ -129,3 +129,24 @@ def test_walk_rejects_bad_options(tmp_path):
     r = subprocess.run([str(exe), "--out", str(tmp_path / "x"), "--step-length", "-0.3"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--step-length" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.timeout(1000)
+def test_analysis_agrees_with_the_live_run(paper_walk):
+    """Issue 6: the bag's analysis gives the numbers seen live over DDS by the monitor."""
+    out, _, s, _ = paper_walk
+    live = s["live"]
+    assert live is not None
+    assert s["distance_walked_m"] == pytest.approx(live["distance_walked_m"], abs=1e-9)
+    assert s["fell"] == (live["status"]["fallen"] == "true")
+    assert s["missed_commands"] == int(live["status"]["missed_commands"])
+    assert s["message_counts"]["/sim/pelvis_odometry"] == live["message_counts"]["/sim/pelvis_odometry"]
+    assert s["message_counts"]["/sim/status"] == live["message_counts"]["/sim/status"]
+    # archie_analyze run again on the bag, as a user would, reproduces the run's summary.
+    exe = Path(sys.executable).parent / "archie_analyze"
+    r = subprocess.run([str(exe), str(out / "bag"), "--out", str(out / "again")], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    again = json.loads((out / "again" / "summary.json").read_text())
+    for key in ("distance_walked_m", "worst_zmp_margin_m", "share_margin_above_bound", "fell"):
+        assert again[key] == s[key], key
+    assert again["peak_torque_nm"] == s["peak_torque_nm"]

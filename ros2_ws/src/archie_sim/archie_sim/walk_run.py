@@ -63,8 +63,12 @@ class Processes:
         self.env, self.log_dir, self.procs = env, log_dir, {}
 
     def start(self, name: str, exe: str, params_file: Path) -> subprocess.Popen:
-        log = open(self.log_dir / f"{name}.log", "wb")
+        """Start console script `exe` of the venv with its parameter file."""
         cmd = [str(Path(sys.executable).parent / exe), "--ros-args", "--params-file", str(params_file)]
+        return self.start_cmd(name, cmd)
+
+    def start_cmd(self, name: str, cmd: list[str]) -> subprocess.Popen:
+        log = open(self.log_dir / f"{name}.log", "wb")
         proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         self.procs[name] = (proc, log)
         return proc
@@ -88,20 +92,19 @@ class Processes:
             self.stop(name)
 
 
-def _wait_for_graph(env: dict, checks: dict[str, int], timeout: float) -> None:
-    """Block until each topic has at least the given number of subscribers (DDS discovery)."""
-    code = (
-        "import sys, time, json, rclpy\n"
-        "rclpy.init(); n = rclpy.create_node('archie_walk_probe')\n"
-        f"checks = json.loads({json.dumps(json.dumps(checks))}); deadline = time.monotonic() + {timeout}\n"
-        "while time.monotonic() < deadline:\n"
-        "    rclpy.spin_once(n, timeout_sec=0.1)\n"
-        "    missing = {t: c for t, c in checks.items() if n.count_subscribers(t) < c}\n"
-        "    if not missing: sys.exit(0)\n"
-        "print('still waiting for subscribers:', missing); sys.exit(1)\n")
-    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=timeout + 30)
-    if r.returncode != 0:
-        raise RuntimeError(f"nodes did not come up: {r.stdout.strip()} {r.stderr.strip()[-500:]}")
+def _wait_ready(ready: Path, monitor: subprocess.Popen, timeout: float) -> None:
+    """Wait for the monitor to see every node subscribed (DDS discovery done)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if ready.exists():
+            text = ready.read_text().strip()
+            if text == "ready":
+                return
+            raise RuntimeError(f"nodes did not come up: {text}")
+        if monitor.poll() is not None:
+            raise RuntimeError(f"the live monitor exited with {monitor.returncode}")
+        time.sleep(0.05)
+    raise RuntimeError("nodes did not come up in time")
 
 
 def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path) -> dict[str, dict]:
@@ -149,13 +152,18 @@ def main(argv=None) -> int:
     print(f"[archie_walk] run folder {run}  (ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, {a.time_mode}, "
           f"{len(lengths)} steps {lengths} m, plan {plan.duration_s:.2f} s)", flush=True)
     procs = Processes(env, run / "logs")
+    live_path = run / "live.json"
     sim_code = None
     wall = 0.0
     try:
         procs.start("recorder", "recorder_node", files["recorder"])
         procs.start("torque", "torque_node", files["torque"])
         procs.start("gait", "gait_node", files["gait"])
-        _wait_for_graph(env, {"/joint_states": 1, "/gait/joint_trajectory": 2, "/archie/joint_command": 1}, 60.0)
+        monitor = procs.start_cmd("monitor", [
+            sys.executable, "-m", "archie_sim.walk_monitor", "--ready", str(run / "logs" / "ready"),
+            "--out", str(live_path), "--timeout", "60", "--wait",
+            "/joint_states=1", "/gait/joint_trajectory=2", "/archie/joint_command=1", "/sim/pelvis_odometry=2"])
+        _wait_ready(run / "logs" / "ready", monitor, 90.0)
         t0 = time.monotonic()
         sim = procs.start("sim", "sim_node", files["sim"])
         try:
@@ -167,6 +175,7 @@ def main(argv=None) -> int:
         print(f"[archie_walk] {exc}", file=sys.stderr)
     finally:
         procs.stop("sim")
+        procs.stop("monitor")
         recorder_code = procs.stop("recorder")
         procs.stop_all()
     if not (bag_dir / "metadata.yaml").exists():
@@ -176,7 +185,8 @@ def main(argv=None) -> int:
     summary = run_summary(bag_dir, run / "analysis", analysis=not a.no_analysis, wall_time_s=wall)
     summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
                     "sim_exit_code": sim_code, "time_mode": a.time_mode, "step_lengths_m": list(lengths)})
-    ok = (not summary["fell"]) and summary["distance_walked_m"] >= min_distance and sim_code == 0
+    summary["live"] = json.loads(live_path.read_text()) if live_path.exists() else None
+    ok = (not summary["fell"]) and (summary["distance_walked_m"] or 0.0) >= min_distance and sim_code == 0
     summary["success"] = bool(ok)
     (run / "summary.json").write_text(json.dumps(summary, indent=2))
     (run / "summary.md").write_text(format_summary_md(summary))

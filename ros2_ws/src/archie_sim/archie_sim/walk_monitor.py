@@ -1,0 +1,78 @@
+"""Live side of the walk command: waits until the nodes are discovered, then follows the run
+over DDS, independently of the recorder, and on SIGINT writes what it saw to JSON: the first
+and last pelvis pose (/sim/pelvis_odometry), the last /sim/status values and message counts.
+The walk command compares these live numbers with the analysis of the bag.
+
+    python -m archie_sim.walk_monitor --ready FILE --out FILE --wait TOPIC=N [...]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from archie_description.ros_common import spin_node
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+
+class WalkMonitor(Node):
+    def __init__(self, ready: Path, out: Path, wait: dict[str, int], timeout_s: float):
+        super().__init__("archie_walk_monitor")
+        self.ready, self.out, self.wait = ready, out, wait
+        self.deadline = time.monotonic() + timeout_s
+        self.first_pelvis = self.last_pelvis = None
+        self.status: dict[str, str] = {}
+        self.counts = {"/sim/pelvis_odometry": 0, "/sim/status": 0}
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(Odometry, "/sim/pelvis_odometry", self._odom, qos)
+        self.create_subscription(DiagnosticArray, "/sim/status", self._status, qos)
+        self._timer = self.create_timer(0.05, self._check_graph)
+
+    def _check_graph(self):
+        missing = {t: n for t, n in self.wait.items() if self.count_subscribers(t) < n}
+        if not missing:
+            self.ready.write_text("ready\n")
+            self._timer.cancel()
+        elif time.monotonic() > self.deadline:
+            self.get_logger().error(f"nodes not discovered in time, still missing subscribers: {missing}")
+            self.ready.write_text(f"timeout {missing}\n")
+            self._timer.cancel()
+
+    def _odom(self, msg: Odometry):
+        p = msg.pose.pose.position
+        pose = [p.x, p.y, p.z]
+        if self.first_pelvis is None:
+            self.first_pelvis = pose
+        self.last_pelvis = pose
+        self.counts["/sim/pelvis_odometry"] += 1
+
+    def _status(self, msg: DiagnosticArray):
+        self.counts["/sim/status"] += 1
+        for st in msg.status:
+            self.status.update({kv.key: kv.value for kv in st.values})
+
+    def on_shutdown(self):
+        live = {"pelvis_first_m": self.first_pelvis, "pelvis_last_m": self.last_pelvis,
+                "distance_walked_m": (self.last_pelvis[0] - self.first_pelvis[0]) if self.first_pelvis else None,
+                "status": self.status, "message_counts": self.counts}
+        self.out.write_text(json.dumps(live, indent=2))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description="follow an Archie walk live")
+    ap.add_argument("--ready", type=Path, required=True, help="file written once the nodes are discovered")
+    ap.add_argument("--out", type=Path, required=True, help="JSON written on SIGINT")
+    ap.add_argument("--wait", nargs="*", default=[], help="TOPIC=N: wait for N subscribers of TOPIC")
+    ap.add_argument("--timeout", type=float, default=60.0)
+    a, ros_args = ap.parse_known_args(argv)
+    wait = {t: int(n) for t, n in (w.rsplit("=", 1) for w in a.wait)}
+    return spin_node(lambda: WalkMonitor(a.ready, a.out, wait, a.timeout), args=[sys.argv[0]] + ros_args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
