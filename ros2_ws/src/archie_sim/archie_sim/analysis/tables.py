@@ -74,13 +74,18 @@ class Table:
     def write_csv(self, path: Path) -> None:
         names = ["bag_time_ns"] + [k for k in self.num if k != "bag_time_ns"]
         texts = list(self.text)
+        cols = [list(map(_cell, self.num[k])) for k in names] + [self.text[k] for k in texts]
         with open(path, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(names + texts)
-            cols = [self.num[k] for k in names] + [self.text[k] for k in texts]
-            for row in zip(*cols):
-                w.writerow([("" if isinstance(v, float) and math.isnan(v) else
-                             (repr(v) if isinstance(v, float) else v)) for v in row])
+            w.writerows(zip(*cols))
+
+
+def _cell(v) -> str:
+    """CSV text of a number: ints as is, floats round-trip (repr), NaN (absent) empty."""
+    if isinstance(v, float):
+        return "" if v != v else repr(v)
+    return str(v)
 
 
 def _is_time(obj) -> bool:
@@ -132,30 +137,29 @@ def flatten(msg, nums: dict, texts: dict, prefix: str = "") -> None:
                     nums[f"{p}{fname}.{name}"] = float(v)
             nums[f"{p}time_from_start_ns"] = int(pt.time_from_start.sec) * 1_000_000_000 + int(pt.time_from_start.nanosec)
         return
-    for fname in _field_names(type(msg)):
-        key = prefix + fname
+    ops = _PLANS.get((type(msg), prefix))
+    if ops is None:
+        ops = _PLANS[(type(msg), prefix)] = _compile(msg, prefix)
+    for kind, fname, key in ops:
         val = getattr(msg, fname)
-        if isinstance(val, (bool, np.bool_)):
-            nums[key] = float(val)
-        elif isinstance(val, (int, float, np.integer, np.floating)):
-            nums[key] = val if isinstance(val, int) else float(val)
-        elif isinstance(val, str):
+        if kind == 0:                                   # number
+            nums[key] = val
+        elif kind == 1:                                 # builtin_interfaces Time/Duration
+            nums[key] = val.sec * 1_000_000_000 + val.nanosec
+        elif kind == 2:                                 # nested message
+            flatten(val, nums, texts, key)
+        elif kind == 3:                                 # string
             if len(val) <= TEXT_MAX_LEN:
                 texts[key] = val
-        elif isinstance(val, np.ndarray):
-            if val.dtype.kind in "biuf":
-                labels = names if (names is not None and len(names) == len(val)) else None
-                if labels is not None:
-                    for name, v in zip(labels, val.tolist()):
-                        nums[f"{key}.{name}"] = v
-                else:
-                    for i, v in enumerate(val.tolist()):
-                        nums[f"{key}[{i}]"] = v
-        elif _is_time(val):
-            nums[key + "_ns"] = int(val.sec) * 1_000_000_000 + int(val.nanosec)
-        elif is_dataclass(val):
-            flatten(val, nums, texts, key + ".")
-        elif isinstance(val, list):
+        elif kind == 4:                                 # numeric array
+            labels = names if (names is not None and len(names) == len(val)) else None
+            if labels is not None:
+                for name, v in zip(labels, val.tolist()):
+                    nums[f"{key}.{name}"] = v
+            else:
+                for i, v in enumerate(val.tolist()):
+                    nums[f"{key}[{i}]"] = v
+        elif kind == 5:                                 # list (of messages, numbers or strings)
             if names is not None and fname == "name":
                 continue
             for i, item in enumerate(val):
@@ -165,6 +169,32 @@ def flatten(msg, nums: dict, texts: dict, prefix: str = "") -> None:
                     nums[f"{key}[{i}]"] = float(item)
                 elif isinstance(item, str) and len(item) <= TEXT_MAX_LEN:
                     texts[f"{key}[{i}]"] = item
+
+
+_PLANS: dict = {}
+
+
+def _compile(msg, prefix: str) -> list[tuple[int, str, str]]:
+    """Per (message class, prefix): what each field is and its column name (types of a
+    rosbags message class are fixed, so the first instance decides)."""
+    ops = []
+    for fname in _field_names(type(msg)):
+        key = prefix + fname
+        val = getattr(msg, fname)
+        if isinstance(val, (bool, np.bool_, int, float, np.integer, np.floating)):
+            ops.append((0, fname, key))
+        elif isinstance(val, str):
+            ops.append((3, fname, key))
+        elif isinstance(val, np.ndarray):
+            if val.dtype.kind in "biuf":
+                ops.append((4, fname, key))
+        elif _is_time(val):
+            ops.append((1, fname, key + "_ns"))
+        elif is_dataclass(val):
+            ops.append((2, fname, key + "."))
+        elif isinstance(val, list):
+            ops.append((5, fname, key))
+    return ops
 
 
 def read_tables(bag, topics=None, progress: bool | None = None) -> dict[str, Table]:
