@@ -164,6 +164,7 @@ def test_sigint_after_delivery_keeps_exact_counts(tmp_path, domain, publisher, s
 
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == storage
+    assert isinstance(meta["custom_data"], dict) and meta["custom_data"]     # rosbag2 decodes a map
     by_topic = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
     for topic in SEQ_TOPICS:
         assert by_topic[topic]["message_count"] == n

@@ -44,6 +44,9 @@ class BagWriter:
         self.storage = storage
         self.typestore = jazzy_typestore()
         self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
+        # a non-empty custom_data map: rosbag2 (yaml-cpp) decodes custom_data as a map, and the
+        # rosbags default for none is `custom_data: null`
+        self._writer.set_custom_data("archie_writer", "archie_sim.bag_writer (rosbags)")
         self._writer.open()
         self._connections: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
