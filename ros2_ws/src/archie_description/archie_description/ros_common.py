@@ -15,16 +15,58 @@ import numpy as np
 
 
 def declare_from_spec(node, spec: Iterable[tuple[str, Any, str]]) -> dict[str, Any]:
-    """Declare (name, default, description) parameters; return their current values.
+    """Declare (name, default, description) parameters; return their values, typed as the default.
 
     Values come from the parameter file given with --ros-args --params-file, else defaults.
+    An integer given for a float parameter is accepted (1 -> 1.0); any other type mismatch
+    raises ValueError naming the parameter (spin_node turns it into a refusal to start).
+    The parameters are read once at start: later `ros2 param set` calls are rejected with a
+    reason instead of being silently ignored.
     """
-    from rcl_interfaces.msg import ParameterDescriptor
+    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
     values = {}
     for name, default, description in spec:
-        node.declare_parameter(name, default, ParameterDescriptor(description=description))
-        values[name] = node.get_parameter(name).value
+        node.declare_parameter(name, default, ParameterDescriptor(description=description, dynamic_typing=True))
+        values[name] = _typed_like(name, node.get_parameter(name).value, default)
+    names = set(values)
+
+    def reject_runtime_changes(params):
+        changed = sorted(p.name for p in params if p.name in names)
+        if changed:
+            return SetParametersResult(successful=False,
+                                       reason=f"{', '.join(changed)}: read at start only; restart the node to change")
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(reject_runtime_changes)
     return values
+
+
+def _typed_like(name: str, value: Any, default: Any) -> Any:
+    """`value` converted to the type of `default` where that loses nothing, else ValueError."""
+    if isinstance(default, bool) or default is None:
+        if default is not None and not isinstance(value, bool):
+            raise ValueError(f"parameter {name}: expected true/false, got {value!r}")
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"parameter {name}: expected a number, got {value!r}")
+        return float(value)
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"parameter {name}: expected an integer, got {value!r}")
+        return value
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ValueError(f"parameter {name}: expected a string, got {value!r}")
+        return value
+    if isinstance(default, (list, tuple)):
+        if not isinstance(value, (list, tuple)) and not hasattr(value, "tolist"):
+            raise ValueError(f"parameter {name}: expected a list, got {value!r}")
+        items = list(value.tolist() if hasattr(value, "tolist") else value)
+        if default:
+            return [_typed_like(f"{name}[{i}]", v, default[0]) for i, v in enumerate(items)]
+        return items
+    return value
 
 
 def reorder_joints(names: Sequence[str], values: Sequence[float], expected: Sequence[str],
@@ -74,7 +116,11 @@ def spin_node(factory: Callable[[], Any], args=None) -> int:
     node = None
     code = 0
     try:
-        node = factory()
+        try:
+            node = factory()
+        except ValueError as exc:  # a parameter of the wrong type or out of range
+            print(f"refusing to start: {exc}", file=sys.stderr)
+            raise SystemExit(2) from None
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -1,0 +1,72 @@
+"""Shared node plumbing (archie_description.ros_common): parameter typing, refusal of wrong
+types, rejection of runtime changes, joint-vector validation."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+from archie_description.ros_common import declare_from_spec, reorder_joints
+from ros_helpers import ros_env
+
+SPEC = [("gain", 1.5, "a float"), ("count", 3, "an int"), ("name", "x", "a string"),
+        ("flag", False, "a bool"), ("lengths", [0.3, 0.3], "floats")]
+
+
+@pytest.fixture
+def node():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    n = rclpy.create_node("ros_common_test", context=ctx,
+                          parameter_overrides=[Parameter("gain", value=2), Parameter("lengths", value=[1, 2, 3])])
+    yield n
+    n.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+
+def test_values_are_typed_like_the_defaults_and_read_once(node):
+    v = declare_from_spec(node, SPEC)
+    assert v == {"gain": 2.0, "count": 3, "name": "x", "flag": False, "lengths": [1.0, 2.0, 3.0]}
+    assert isinstance(v["gain"], float)
+    result = node.set_parameters([Parameter("gain", value=5.0)])[0]
+    assert not result.successful and "read at start only" in result.reason
+    assert node.get_parameter("gain").value == 2
+
+
+def test_wrong_type_is_refused_naming_the_parameter():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    n = rclpy.create_node("ros_common_bad", context=ctx, parameter_overrides=[Parameter("count", value="many")])
+    try:
+        with pytest.raises(ValueError, match="parameter count: expected an integer"):
+            declare_from_spec(n, SPEC)
+    finally:
+        n.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+@pytest.mark.timeout(60)
+def test_node_refuses_to_start_on_a_wrong_parameter_type():
+    exe = Path(sys.executable).parent / "torque_node"
+    r = subprocess.run([str(exe), "--ros-args", "-p", "friction_coefficient:=slippery"], env=ros_env(),
+                       capture_output=True, text=True, timeout=50)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "friction_coefficient" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_reorder_joints_validates():
+    names = ["b", "a"]
+    assert np.array_equal(reorder_joints(names, [2.0, 1.0], ["a", "b"]), [1.0, 2.0])
+    with pytest.raises(ValueError, match="2 values for 1"):
+        reorder_joints(["a"], [1.0, 2.0], ["a"])
+    with pytest.raises(ValueError, match="unknown \\['c'\\]"):
+        reorder_joints(["a", "c"], [1.0, 2.0], ["a", "b"])
+    with pytest.raises(ValueError, match="non-finite"):
+        reorder_joints(["a", "b"], [1.0, float("nan")], ["a", "b"])
+    with pytest.raises(ValueError, match="duplicate"):
+        reorder_joints(["a", "a"], [1.0, 1.0], ["a", "b"])
