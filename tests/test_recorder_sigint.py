@@ -231,8 +231,12 @@ def test_sigint_mid_stream_leaves_readable_complete_prefix(tmp_path, domain, pub
     for topic in SEQ_TOPICS:
         k = len(got[topic])
         assert k > 200, f"{topic}: only {k} messages recorded"
-        # reliable delivery: what was received is the publisher's sequence 0..k-1, no gaps
-        assert seqs(got[topic]) == list(range(k)), topic
+        # reliable delivery: what was received is a gap-free run of the publisher's sequence
+        # (it may start after 0: the publisher can see the match before the recorder's side has
+        # matched, and volatile samples sent in between are not for it; exact counts from 0 are
+        # checked in test_sigint_after_delivery_keeps_exact_counts)
+        s = seqs(got[topic])
+        assert s == list(range(s[0], s[0] + k)), topic
         assert k <= publisher.sent[topic]
         assert len(raw[topic]) == k == logged[topic] == meta_counts[topic], topic
     assert len(got["/robot_description"]) == 1
