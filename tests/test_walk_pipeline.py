@@ -49,7 +49,9 @@ def test_paper_walk_succeeds(paper_walk):
     assert code == 0, log[-4000:]
     assert s["success"] and not s["fell"]
     assert s["distance_walked_m"] >= 0.55
-    assert s["missed_commands"] == 0
+    status = s["live"]["status"]  # lockstep: every tick gets its own command, none dropped or late
+    assert int(status["commands_applied"]) == int(status["ticks"])
+    assert int(status["dropped_commands"]) == 0 and int(status["stale_commands"]) == 0
     for f in ("fig2_joint_angles_right.png", "fig3_joint_angles_left.png", "fig6_joint_torques_left.png",
               "fig7_joint_torques_right.png", "zmp_top_view.png", "report.md"):
         assert (out / "analysis" / f).is_file(), f
@@ -61,6 +63,7 @@ def test_paper_walk_zmp_margin_and_torque_tracking(paper_walk):
     assert s["share_margin_above_bound"] >= MARGIN_SHARE, s["share_margin_above_bound"]
     assert s["zmp_margin_bound_m"] == pytest.approx(MARGIN_BOUND_M)
     assert s["worst_zmp_margin_m"] > MIN_WORST_MARGIN_M, s["worst_zmp_margin_m"]
+    assert s["share_without_support"] == 0.0  # the margin is defined at every tick
     rms = s["feedforward_vs_applied"]["rms_nm"]
     assert max(rms.values()) < TAU_RMS_BOUND_NM, rms
 
@@ -129,6 +132,10 @@ def test_walk_rejects_bad_options(tmp_path):
     r = subprocess.run([str(exe), "--out", str(tmp_path / "x"), "--step-length", "-0.3"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--step-length" in r.stderr and "Traceback" not in r.stderr
+    # in range for the option parser, but the legs cannot reach it: refused by the planner
+    r = subprocess.run([str(exe), "--out", str(tmp_path / "y"), "--step-length", "0.45"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "unreachable" in r.stderr and "Traceback" not in r.stderr
 
 
 @pytest.mark.timeout(1000)
@@ -150,3 +157,20 @@ def test_analysis_agrees_with_the_live_run(paper_walk):
     for key in ("distance_walked_m", "worst_zmp_margin_m", "share_margin_above_bound", "fell"):
         assert again[key] == s[key], key
     assert again["peak_torque_nm"] == s["peak_torque_nm"]
+
+
+@pytest.mark.timeout(1000)
+def test_realtime_mode_runs_end_to_end(tmp_path):
+    """Realtime mode (paced to the wall clock, 100 Hz control) runs the whole pipeline and
+    accounts for held commands. Whether it walks depends on the machine keeping up, so the
+    outcome is reported, not asserted (README gives the measured run)."""
+    code, s, log = run_walk(tmp_path / "rt", "--time-mode", "realtime", "--no-analysis")
+    assert code in (0, 1), log[-4000:]  # 2/3 would be bad options or a broken pipeline
+    assert s["time_mode"] == "realtime"
+    status = s["live"]["status"]
+    assert status["time_mode"] == "realtime" and status["run_finished"] == "true"
+    ticks = int(status["ticks"])
+    assert int(status["commands_applied"]) + int(status["missed_commands"]) >= ticks - 1
+    assert s["message_counts"]["/joint_states"] == s["live"]["message_counts"]["/sim/pelvis_odometry"]
+    print(f"realtime walk: success={s['success']} distance={s['distance_walked_m']:.3f} m "
+          f"missed={status['missed_commands']} of {ticks} ticks")

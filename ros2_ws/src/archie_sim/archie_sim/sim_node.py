@@ -208,6 +208,10 @@ class SimNode(Node):
             return
         if len(self.pending) < 1000:
             self.pending[t_ns] = cmd
+        else:
+            self.dropped += 1
+            self.get_logger().warning(f"/archie/joint_command stamped {t_ns * 1e-9:.3f} s dropped: 1000 future "
+                                      f"commands already wait for tick {self.core.time_ns * 1e-9:.3f} s")
         while not self.finished and self.core.time_ns in self.pending:
             self.core.set_command(*self.pending.pop(self.core.time_ns))
             self.applied += 1

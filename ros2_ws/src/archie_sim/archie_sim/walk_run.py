@@ -29,7 +29,7 @@ import yaml
 
 from .walk_summary import format_summary_md, run_summary
 
-EXIT_OK, EXIT_WALK_FAILED, EXIT_PIPELINE_FAILED = 0, 1, 2
+EXIT_OK, EXIT_WALK_FAILED, EXIT_BAD_OPTIONS, EXIT_PIPELINE_FAILED = 0, 1, 2, 3
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -39,6 +39,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--step-length", type=float, nargs="+", default=[0.30],
                    help="step length(s) in m: one value for all steps or one per step (default 0.30)")
     p.add_argument("--time-mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--control-rate-hz", type=float, default=None,
+                   help="control tick rate of gait, torque and sim nodes (default 200 lockstep, 100 realtime)")
     p.add_argument("--gui", action="store_true", help="pybullet GUI (needs a display)")
     p.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
     p.add_argument("--out", type=Path, default=None, help="run folder (default runs/<date-time>)")
@@ -53,6 +55,10 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--step-length takes 1 or {a.steps} values")
     if any(not 0.0 < s <= 0.45 for s in a.step_length):
         p.error("--step-length values must be in (0, 0.45] m")
+    if a.control_rate_hz is None:
+        a.control_rate_hz = 200.0 if a.time_mode == "lockstep" else 100.0
+    if a.control_rate_hz not in (50.0, 100.0, 200.0, 250.0, 500.0, 1000.0):
+        p.error("--control-rate-hz must divide the 1 kHz physics rate: 50, 100, 200, 250, 500 or 1000")
     return a
 
 
@@ -113,9 +119,14 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
     sim_time = {"use_sim_time": True}
     return {
         "sim": {"sim_node": {"ros__parameters": {
-            "time_mode": a.time_mode, "gui": bool(a.gui), "duration_s": float(plan_duration_s + 1.0)}}},
+            "time_mode": a.time_mode, "gui": bool(a.gui), "duration_s": float(plan_duration_s + 1.0),
+            "control_rate_hz": a.control_rate_hz,
+            # realtime does not wait for commands: give DDS discovery of the new participant
+            # (about 2.5 s seen here) time before tick 0, or the first seconds run on held commands
+            "start_grace_s": 0.5 if a.time_mode == "lockstep" else 5.0}}},
         "gait": {"gait_node": {"ros__parameters": {
-            **sim_time, "autostart": True, "step_lengths_m": [float(x) for x in lengths]}}},
+            **sim_time, "autostart": True, "step_lengths_m": [float(x) for x in lengths],
+            "control_rate_hz": a.control_rate_hz}}},
         "torque": {"torque_node": {"ros__parameters": dict(sim_time)}},
         "recorder": {"recorder_node": {"ros__parameters": {
             **sim_time, "output_dir": str(bag_dir), "storage": a.storage}}},
@@ -129,7 +140,11 @@ def main(argv=None) -> int:
 
     model = load_model()
     lengths = a.step_length * a.steps if len(a.step_length) == 1 else a.step_length
-    plan = plan_walk(model, GaitParams(step_lengths_m=tuple(lengths)))
+    try:
+        plan = plan_walk(model, GaitParams(step_lengths_m=tuple(lengths), control_dt_s=1.0 / a.control_rate_hz))
+    except ValueError as exc:  # includes IKError: an unreachable step names the step and joint
+        print(f"archie_walk: error: the walk cannot be planned: {exc}", file=sys.stderr)
+        return EXIT_BAD_OPTIONS
     planned_distance = float(sum(lengths))
     min_distance = a.min_distance if a.min_distance is not None else planned_distance - 0.05
 
@@ -186,7 +201,8 @@ def main(argv=None) -> int:
     summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
                     "sim_exit_code": sim_code, "time_mode": a.time_mode, "step_lengths_m": list(lengths)})
     summary["live"] = json.loads(live_path.read_text()) if live_path.exists() else None
-    ok = (not summary["fell"]) and (summary["distance_walked_m"] or 0.0) >= min_distance and sim_code == 0
+    # Unknown (no /sim/status in the bag) counts as a fall: success must be shown, not assumed.
+    ok = summary["fell"] is False and (summary["distance_walked_m"] or 0.0) >= min_distance and sim_code == 0
     summary["success"] = bool(ok)
     (run / "summary.json").write_text(json.dumps(summary, indent=2))
     (run / "summary.md").write_text(format_summary_md(summary))

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from .analysis import analyze_bag
 
-KEYS = ("distance_walked_m", "fell", "fall_message", "worst_zmp_margin_m", "zmp_margin_bound_m",
+KEYS = ("distance_walked_m", "fell", "fall_message", "worst_zmp_margin_m", "zmp_margin_bound_m", "share_without_support",
         "share_margin_above_bound", "zmp_measured_vs_planned", "peak_torque_nm", "feedforward_vs_applied",
         "tracking", "real_time_factor", "missed_commands", "duration_s", "message_counts")
 
