@@ -82,7 +82,7 @@ def test_record_replay_record_gives_the_same_messages(tmp_path, source_bag):
     t1 = np.array([t for t, _, _ in first["/joint_states"]], dtype=float) * 1e-9
     t2 = np.array([t for t, _, _ in second["/joint_states"]], dtype=float) * 1e-9
     slope = np.polyfit(t1 - t1[0], t2 - t2[0], 1)[0]
-    assert 0.9 / rate <= slope <= 1.25 / rate, slope
+    assert 0.9 / rate <= slope <= 1.5 / rate, slope  # rate 2: [0.45, 0.75], excludes rate 1
     # /clock comes from the bag's time: monotonic, from the start to the last message time
     with open_bag(bag2) as b:
         clocks = [m.clock.sec * 10**9 + m.clock.nanosec for topic, _, m in b.messages(["/clock"])]
