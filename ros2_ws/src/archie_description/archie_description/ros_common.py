@@ -1,6 +1,6 @@
 """Small rclpy helpers shared by all Archie nodes (the only module here importing rclpy).
 
-- `declare_from_spec`: declare parameters with descriptions, defaults and ranges.
+- `declare_from_spec`: declare parameters with descriptions and defaults, typed like the defaults.
 - `reorder_joints`: validate a (names, values) pair against the model joint order.
 - `spin_node`: init, spin, clean shutdown on SIGINT/SIGTERM.
 """
