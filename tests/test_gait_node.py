@@ -1,7 +1,6 @@
 """gait_node over DDS: lockstep on a fake /clock, one reference per tick, content = plan_walk."""
 from __future__ import annotations
 
-import os
 import time
 
 import numpy as np

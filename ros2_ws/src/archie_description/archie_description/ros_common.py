@@ -3,6 +3,7 @@
 - `declare_from_spec`: declare parameters with descriptions and defaults, typed like the defaults.
 - `reorder_joints`: validate a (names, values) pair against the model joint order.
 - `spin_node`: init, spin, clean shutdown on SIGINT/SIGTERM.
+- `stream_qos`, `clock_qos`, `latched_qos`: the QoS of docs/interfaces.md, defined once.
 """
 from __future__ import annotations
 
@@ -12,6 +13,27 @@ import sys
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
+
+
+def stream_qos():
+    """Recorded / lock-stepped streams: reliable, volatile, keep_last 100 (docs/interfaces.md)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                      history=HistoryPolicy.KEEP_LAST, depth=100)
+
+
+def clock_qos():
+    """/clock: reliable, volatile, keep_last 10 (rclpy's time source subscribes best effort)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                      history=HistoryPolicy.KEEP_LAST, depth=10)
+
+
+def latched_qos():
+    """Latched topics (/robot_description, /gait/walk_state): reliable, transient local, depth 1."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                      history=HistoryPolicy.KEEP_LAST, depth=1)
 
 
 def declare_from_spec(node, spec: Iterable[tuple[str, Any, str]]) -> dict[str, Any]:

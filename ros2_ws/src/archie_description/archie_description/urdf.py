@@ -11,7 +11,6 @@ import sys
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-import numpy as np
 
 from .model import LEGS, ArchieModel, load_model
 

@@ -15,9 +15,8 @@ import sys
 
 import numpy as np
 from archie_description.model import load_model
-from archie_description.ros_common import declare_from_spec, reorder_joints, spin_node, stamp_to_ns
+from archie_description.ros_common import declare_from_spec, reorder_joints, spin_node, stamp_to_ns, stream_qos
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
@@ -29,8 +28,7 @@ from .pairing import ReferenceBuffer
 from .params import PARAMETERS, validate
 from .solver import PHASES, InverseDynamics
 
-STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                        history=HistoryPolicy.KEEP_LAST, depth=100)
+STREAM_QOS = stream_qos()
 
 
 def pose_to_matrix(pose) -> np.ndarray:

@@ -4,3 +4,5 @@ Offline entry (ROS-free): `plan_walk(model, GaitParams()) -> WalkPlan` (docs/gai
 """
 from .params import GaitParams  # noqa: F401
 from .planner import WalkPlan, plan_walk  # noqa: F401
+
+__all__ = ["GaitParams", "WalkPlan", "plan_walk"]

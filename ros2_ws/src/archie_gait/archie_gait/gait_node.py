@@ -67,7 +67,6 @@ def _renamed(exc: ValueError, n_steps: int) -> ValueError:
 def _make_node():
     from geometry_msgs.msg import PointStamped, PoseStamped
     from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header, String
@@ -75,17 +74,14 @@ def _make_node():
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     from archie_description.model import load_model
+    from archie_description import ros_common
     from archie_description.ros_common import declare_from_spec, ns_to_stamp, stamp_to_ns
 
     from .leg_kinematics import IKError
     from .planner import plan_walk
     from .stream import ReferenceStream
 
-    stream_qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                            history=HistoryPolicy.KEEP_LAST, depth=100)
-    latched_qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                             history=HistoryPolicy.KEEP_LAST, depth=1)
-    clock_qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
+    stream_qos, latched_qos, clock_qos = ros_common.stream_qos(), ros_common.latched_qos(), ros_common.clock_qos()
 
     class GaitNode(Node):
         def __init__(self):

@@ -258,7 +258,6 @@ def write_synthetic_bag(path: str | Path, walk: SyntheticWalk, storage: str = "m
                 bw.write_msg(topic, int(ns) + latency_ns, msg)
 
         names = walk.joint_names
-        zero = np.zeros(len(names))
         put("/robot_description", 0, M.T["std_msgs/msg/String"](data=walk.urdf))
         put("/gait/walk_state", 0, M.T["std_msgs/msg/String"](data="standing"))
         T = M.T

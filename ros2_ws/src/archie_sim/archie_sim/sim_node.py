@@ -25,7 +25,6 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from nav_msgs.msg import Odometry
@@ -34,7 +33,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from archie_description.model import LEGS, load_model
-from archie_description.ros_common import declare_from_spec, reorder_joints, spin_node, stamp_to_ns
+from archie_description.ros_common import (clock_qos, declare_from_spec, latched_qos, reorder_joints, spin_node,
+                                          stamp_to_ns, stream_qos)
 
 from . import sim_messages as msgs
 from .sim_config import TIME_MODES, SimConfig, param_spec
@@ -42,12 +42,7 @@ from .sim_core import SimCore
 
 EXIT_OK, EXIT_BAD_PARAMS, EXIT_FELL, EXIT_LOCKSTEP_TIMEOUT = 0, 2, 3, 4
 
-STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                        history=HistoryPolicy.KEEP_LAST, depth=100)
-CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                       history=HistoryPolicy.KEEP_LAST, depth=10)
-LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                         history=HistoryPolicy.KEEP_LAST, depth=1)
+STREAM_QOS, CLOCK_QOS, LATCHED_QOS = stream_qos(), clock_qos(), latched_qos()
 
 NODE_SPEC = [
     ("time_mode", "lockstep", "lockstep (advance a tick when its command arrived) or realtime (wall-clock paced)"),
