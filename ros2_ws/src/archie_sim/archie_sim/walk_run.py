@@ -197,7 +197,12 @@ def main(argv=None) -> int:
         print(f"[archie_walk] no bag written (recorder exit {recorder_code}); see {run / 'logs'}", file=sys.stderr)
         return EXIT_PIPELINE_FAILED
 
-    summary = run_summary(bag_dir, run / "analysis", analysis=not a.no_analysis, wall_time_s=wall)
+    from .bag_reader import BagError
+    try:
+        summary = run_summary(bag_dir, run / "analysis", analysis=not a.no_analysis, wall_time_s=wall)
+    except BagError as exc:
+        print(f"[archie_walk] the run's bag cannot be analysed: {exc}; see {run / 'logs'}", file=sys.stderr)
+        return EXIT_PIPELINE_FAILED
     summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
                     "sim_exit_code": sim_code, "time_mode": a.time_mode, "step_lengths_m": list(lengths)})
     summary["live"] = json.loads(live_path.read_text()) if live_path.exists() else None

@@ -26,6 +26,17 @@ def run_summary(bag_dir: Path, analysis_dir: Path, analysis: bool, wall_time_s: 
     return summary
 
 
+def _commands_line(s: dict) -> str:
+    """How the simulator got its commands (from the live /sim/status)."""
+    st = (s.get("live") or {}).get("status") or {}
+    if not st:
+        return f"- missed commands: {s.get('missed_commands')}"
+    if st.get("time_mode") == "realtime":
+        return f"- commands held (none arrived for the tick): {st.get('missed_commands')} of {st.get('ticks')} ticks"
+    return (f"- commands: {st.get('commands_applied')} applied for {st.get('ticks')} ticks, "
+            f"{st.get('dropped_commands')} dropped, {st.get('stale_commands')} stale")
+
+
 def format_summary_md(s: dict) -> str:
     """Human-readable summary (Markdown)."""
     def f(x, fmt="{:.3f}"):
@@ -37,7 +48,7 @@ def format_summary_md(s: dict) -> str:
              f"- worst ZMP margin (measured CoP to support polygon edge): {f(s['worst_zmp_margin_m'])} m; "
              f"share of the walk above {f(s['zmp_margin_bound_m'])} m: {f(s['share_margin_above_bound'], '{:.1%}')}",
              f"- real-time factor: {f(s['real_time_factor'], '{:.2f}')} (sim {f(s['duration_s'], '{:.2f}')} s in wall {f(s['wall_time_s'], '{:.2f}')} s)",
-             f"- missed commands: {s['missed_commands']}", "",
+             _commands_line(s), "",
              "| joint | peak applied torque [N m] | tracking RMS [rad] | feedforward vs applied RMS [N m] |",
              "|---|---|---|---|"]
     peak = s.get("peak_torque_nm") or {}
