@@ -9,43 +9,28 @@ Prints both real-time factors and their ratio (pipeline cost on top of the physi
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-import pybullet as p
-
 from archie_description import load_model
-from archie_description.urdf import default_urdf_path
+from archie_sim.sim_config import SimConfig, param_spec
 
 
-def pybullet_alone_rtf(sim_seconds: float, physics_rate_hz: float = 1000.0) -> float:
-    """Step the robot standing under pybullet's own position hold; sim s per wall s."""
+def pybullet_alone_rtf(sim_seconds: float) -> float:
+    """pybullet alone on the same robot, world and physics rate as the simulator: the torques
+    of a SimCore standing run replayed open loop, one stepSimulation per physics step
+    (scripts/bench_sim.py's measurement, reused). Sim seconds per wall second."""
+    spec = importlib.util.spec_from_file_location("bench_sim", Path(__file__).with_name("bench_sim.py"))
+    bench_sim = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench_sim)
     model = load_model()
-    cid = p.connect(p.DIRECT)
-    try:
-        p.setGravity(0, 0, -model.gravity_m_s2, physicsClientId=cid)
-        p.setTimeStep(1.0 / physics_rate_hz, physicsClientId=cid)
-        p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid), physicsClientId=cid)
-        rid = p.loadURDF(str(default_urdf_path()), [0, 0, model.nominal_pelvis_height_m],
-                         flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
-        by_child = {p.getJointInfo(rid, i, physicsClientId=cid)[12].decode(): i
-                    for i in range(p.getNumJoints(rid, physicsClientId=cid))}
-        idx = [by_child[j.child] for j in model.joints]
-        q0 = model.nominal_joint_positions_rad()
-        for i, q in zip(idx, q0):
-            p.resetJointState(rid, i, q, physicsClientId=cid)
-        p.setJointMotorControlArray(rid, idx, p.POSITION_CONTROL, targetPositions=q0, physicsClientId=cid)
-        n = int(sim_seconds * physics_rate_hz)
-        t0 = time.perf_counter()
-        for _ in range(n):
-            p.stepSimulation(physicsClientId=cid)
-        return sim_seconds / (time.perf_counter() - t0)
-    finally:
-        p.disconnect(cid)
+    cfg = SimConfig.from_params({name: default for name, default, _ in param_spec()})
+    _, _, _, torques, pelvis = bench_sim.bench_core(model, cfg, sim_seconds)
+    return sim_seconds / bench_sim.bench_pybullet_alone(model, cfg, torques, pelvis)
 
 
 def main() -> int:

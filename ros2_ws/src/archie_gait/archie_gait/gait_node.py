@@ -146,6 +146,13 @@ def _make_node():
             pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
             pose.pose.orientation.w = 1.0  # pelvis upright (rotation identity in the plan)
             self.pub_pelvis.publish(pose)
+            # The torque node's three inputs go first (they gate the lockstep tick), then the rest.
+            traj = JointTrajectory()
+            traj.header = Header(stamp=stamp, frame_id="")
+            traj.joint_names = self.joint_names
+            traj.points = [JointTrajectoryPoint(positions=ref.q_rad.tolist(), velocities=ref.qd_rad_s.tolist(),
+                                                accelerations=ref.qdd_rad_s2.tolist())]
+            self.pub_traj.publish(traj)
             for pub, pt in ((self.pub_zmp, ref.zmp_in_world_m), (self.pub_com, ref.com_in_world_m)):
                 msg = PointStamped()
                 msg.header = Header(stamp=stamp, frame_id="world")
@@ -157,12 +164,6 @@ def _make_node():
             js.position = ref.q_rad.tolist()
             js.velocity = ref.qd_rad_s.tolist()
             self.pub_js.publish(js)
-            traj = JointTrajectory()
-            traj.header = Header(stamp=stamp, frame_id="")
-            traj.joint_names = self.joint_names
-            traj.points = [JointTrajectoryPoint(positions=ref.q_rad.tolist(), velocities=ref.qd_rad_s.tolist(),
-                                                accelerations=ref.qdd_rad_s2.tolist())]
-            self.pub_traj.publish(traj)
 
     return GaitNode()
 
