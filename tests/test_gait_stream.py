@@ -40,3 +40,27 @@ def test_time_going_backwards_is_followed(plan):
     assert s.on_time(10 * DT).tick == 10
     assert s.on_time(2 * DT).tick == 2
     assert s.on_time(2 * DT) is None
+
+
+def test_lookahead_emits_each_tick_once_ahead_of_the_clock(plan):
+    s = ReferenceStream(plan, DT)
+    s.request_start()
+    refs = s.on_time_ahead(0, 1)
+    assert [r.tick for r in refs] == [0, 1] and refs[0].sample == 0 and refs[1].sample == 1
+    assert s.on_time_ahead(0, 1) == []            # the simulator re-publishes /clock while waiting
+    assert [r.tick for r in s.on_time_ahead(DT, 1)] == [2]
+    assert [r.tick for r in s.on_time_ahead(DT + DT // 2, 1)] == []
+    assert [r.tick for r in s.on_time_ahead(4 * DT, 1)] == [3, 4, 5]  # a skipped clock: nothing is lost
+    assert s.on_time_ahead(4 * DT, 1) == []
+    # the samples are the plan's, by tick, whatever the lookahead
+    ahead = ReferenceStream(plan, DT)
+    ahead.request_start()
+    plain = ReferenceStream(plan, DT)
+    plain.request_start()
+    got = [r for k in range(50) for r in ahead.on_time_ahead(k * DT, 2)]
+    want = [plain.on_time(k * DT) for k in range(52)]
+    assert [r.tick for r in got] == list(range(52))
+    for a, b in zip(got, want):
+        assert a.sample == b.sample and np.array_equal(a.q_rad, b.q_rad)
+    # a simulation reset (clock back by more than the lookahead) restarts from the reached tick
+    assert [r.tick for r in ahead.on_time_ahead(10 * DT, 2)] == [10, 11, 12]

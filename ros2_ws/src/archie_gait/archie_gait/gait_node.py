@@ -16,6 +16,8 @@ _D = GaitParams()
 PARAMS = [
     ("control_rate_hz", 200.0, "control tick rate (Hz); dt = 1/control_rate_hz, tick k stamped k*dt"),
     ("autostart", True, "start walking at the first tick; else wait for /gait/start (std_srvs/Trigger)"),
+    ("lookahead_ticks", 0, "publish each reference this many ticks before ROS time reaches it (0..10); "
+                           "1 suits a lockstep simulator, which buffers future commands; keep 0 in realtime"),
     ("step_lengths_m", list(_D.step_lengths_m), "forward distance of each landing from the previous one (m), one per step"),
     ("n_steps", 0, "if > 0: walk n_steps steps of step_length_m instead of step_lengths_m"),
     ("step_length_m", 0.30, "step length used with n_steps (m)"),
@@ -41,6 +43,9 @@ def gait_params_from(values: dict, model) -> GaitParams:
     rate = values["control_rate_hz"]
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 1.0 <= float(rate) <= 2000.0:
         raise ValueError(f"control_rate_hz: must be in [1, 2000] Hz, got {rate!r}")
+    look = values["lookahead_ticks"]
+    if isinstance(look, bool) or not isinstance(look, int) or not 0 <= look <= 10:
+        raise ValueError(f"lookahead_ticks: must be an integer in [0, 10], got {look!r}")
     n_steps = values["n_steps"]
     if isinstance(n_steps, bool) or not isinstance(n_steps, int) or n_steps < 0:
         raise ValueError(f"n_steps: must be an integer >= 0, got {n_steps!r}")
@@ -48,7 +53,7 @@ def gait_params_from(values: dict, model) -> GaitParams:
     if n_steps > 0:
         lengths = (float(values["step_length_m"]),) * n_steps
     kw = {name: values[name] for name, _, _ in PARAMS
-          if name not in ("control_rate_hz", "autostart", "step_lengths_m", "n_steps", "step_length_m")}
+          if name not in ("control_rate_hz", "autostart", "lookahead_ticks", "step_lengths_m", "n_steps", "step_length_m")}
     params = GaitParams(step_lengths_m=lengths, control_dt_s=round(1e9 / float(rate)) * 1e-9, **kw)
     try:
         validate(params, model)
@@ -99,6 +104,7 @@ def _make_node():
                 raise SystemExit(2) from None
             dt_ns = int(round(params.control_dt_s * 1e9))
             self.stream = ReferenceStream(self.plan, dt_ns)
+            self.lookahead_ticks = int(values["lookahead_ticks"])
             self.joint_names = list(model.joint_names)
             self.pub_traj = self.create_publisher(JointTrajectory, "/gait/joint_trajectory", stream_qos)
             self.pub_js = self.create_publisher(JointState, "/gait/joint_reference", stream_qos)
@@ -134,9 +140,10 @@ def _make_node():
                 self.get_logger().info(f"walk state: {state}")
 
         def _on_time(self, now_ns: int):
-            ref = self.stream.on_time(now_ns)
-            if ref is None:
-                return
+            for ref in self.stream.on_time_ahead(now_ns, self.lookahead_ticks):
+                self._publish_reference(ref)
+
+        def _publish_reference(self, ref):
             self._publish_state(ref.state)
             stamp = ns_to_stamp(ref.stamp_ns)
             self.pub_phase.publish(Header(stamp=stamp, frame_id=ref.phase))

@@ -68,6 +68,27 @@ class ReferenceStream:
             self.start_tick = tick
         return self.reference(tick)
 
+    def on_time_ahead(self, now_ns: int, lookahead_ticks: int) -> list[Reference]:
+        """References of every tick up to `lookahead_ticks` past the one reached at now_ns that
+        were not emitted yet (in order). With lookahead 0 this is on_time. Publishing ahead of
+        the clock takes the gait -> torque -> simulator round trip off the lockstep critical
+        path: the command of tick k+1 is computed while the simulator steps tick k. A clock that
+        falls back by more than the lookahead (simulation reset) restarts from the reached tick."""
+        if lookahead_ticks == 0:
+            ref = self.on_time(now_ns)
+            return [] if ref is None else [ref]
+        tick = self.tick_of(now_ns)
+        if self.last_tick is not None and tick < self.last_tick - lookahead_ticks:
+            self.last_tick = tick - 1
+        first = tick if self.last_tick is None else self.last_tick + 1
+        out = []
+        for t in range(first, tick + lookahead_ticks + 1):
+            self.last_tick = t
+            if self.start_requested and self.start_tick is None:
+                self.start_tick = t
+            out.append(self.reference(t))
+        return out
+
     def reference(self, tick: int) -> Reference:
         p = self.plan
         state = self.state_at(tick)

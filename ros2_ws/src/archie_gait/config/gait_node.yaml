@@ -3,6 +3,7 @@ gait_node:
   ros__parameters:
     control_rate_hz: 200.0       # tick k stamped k/control_rate_hz
     autostart: true              # else wait for /gait/start (std_srvs/Trigger)
+    lookahead_ticks: 0           # publish ahead of the clock (1 for a lockstep simulator)
     step_lengths_m: [0.30, 0.30] # paper: first foot lands 30 cm ahead, second 60 cm
     n_steps: 0                   # > 0: n_steps steps of step_length_m instead of the list
     step_length_m: 0.30

@@ -126,6 +126,8 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
             "start_grace_s": 0.5 if a.time_mode == "lockstep" else 5.0}}},
         "gait": {"gait_node": {"ros__parameters": {
             **sim_time, "autostart": True, "step_lengths_m": [float(x) for x in lengths],
+            # lockstep buffers future commands: one tick ahead takes the round trip off its critical path
+            "lookahead_ticks": 1 if a.time_mode == "lockstep" else 0,
             "control_rate_hz": a.control_rate_hz}}},
         "torque": {"torque_node": {"ros__parameters": dict(sim_time)}},
         "recorder": {"recorder_node": {"ros__parameters": {
