@@ -77,17 +77,29 @@ def test_reference_pairing():
     buf = ReferenceBuffer(capacity=2)
     assert buf.offer(10, "trajectory", "t10") == (None, [])
     assert buf.offer(10, "phase", "p10") == (None, [])
-    buf.offer(5, "trajectory", "t5")  # older, never completed
+    buf.offer(5, "trajectory", "t5")  # an older tick, still incomplete
     tick, warnings = buf.offer(10, "pelvis", "x10")
-    assert tick == {"trajectory": "t10", "phase": "p10", "pelvis": "x10"}
-    assert warnings == ["dropping incomplete reference stamped 5 ns (missing phase, pelvis): a newer tick completed"]
-    tick, warnings = buf.offer(7, "phase", "late")
+    assert tick == {"trajectory": "t10", "phase": "p10", "pelvis": "x10"} and warnings == []
+    # parts of neighbouring ticks arrive interleaved: the older tick still completes afterwards
+    buf.offer(5, "phase", "p5")
+    tick, warnings = buf.offer(5, "pelvis", "x5")
+    assert tick == {"trajectory": "t5", "phase": "p5", "pelvis": "x5"} and warnings == []
+    tick, warnings = buf.offer(10, "phase", "again")  # an answered tick
     assert tick is None and "stale" in warnings[0]
-    for s in (20, 30, 40):
+    # once `capacity` newer ticks completed, an incomplete older tick is dropped and stays dropped
+    buf.offer(12, "trajectory", "t12")
+    for s in (15, 20):
+        for part in ("trajectory", "phase", "pelvis"):
+            tick, warnings = buf.offer(s, part, part)
+    assert tick is not None and warnings == [
+        "dropping incomplete reference stamped 12 ns (missing phase, pelvis): 2 newer ticks completed"]
+    tick, warnings = buf.offer(12, "phase", "late")
+    assert tick is None and "stale" in warnings[0]
+    for s in (30, 40, 50):
         tick, warnings = buf.offer(s, "phase", "p")
-    assert "dropping incomplete reference stamped 20 ns" in warnings[0] and sorted(buf.pending) == [30, 40]
-    buf.reject(30)
-    tick, warnings = buf.offer(30, "pelvis", "x")
+    assert "dropping incomplete reference stamped 30 ns" in warnings[0] and sorted(buf.pending) == [40, 50]
+    buf.reject(40)
+    tick, warnings = buf.offer(40, "pelvis", "x")
     assert tick is None and "another part of that tick was bad" in warnings[0]
 
 

@@ -115,18 +115,26 @@ def test_bad_input_is_dropped_and_the_node_keeps_running(model, running):
     assert "another part of that tick was bad" in log
 
 
-def test_incomplete_tick_is_dropped_when_a_newer_one_completes(model, running):
+def test_interleaved_ticks_are_answered_and_old_incomplete_ones_dropped(model, running):
     node, client = running
     names = list(model.joint_names)
     q, z = model.nominal_joint_positions_rad(), np.zeros(10)
     pose = np.eye(4)
     pose[2, 3] = model.nominal_pelvis_height_m
-    client.pub_traj.publish(client.trajectory_msg(DT_NS, names, q, z, z))  # no phase, no pelvis
+    # tick 1's parts interleaved with tick 2 (separate DDS streams): both get their command
+    client.pub_traj.publish(client.trajectory_msg(DT_NS, names, q, z, z))
     client.publish_tick(2 * DT_NS, names, q, z, z, "left_stance", pose)
-    wait_for(lambda: client.get("/archie/joint_command", 2 * DT_NS) is not None, 30.0, "the complete tick's command")
-    wait_for(lambda: "dropping incomplete reference stamped 5000000 ns (missing phase, pelvis)" in node.log(),
+    wait_for(lambda: client.get("/archie/joint_command", 2 * DT_NS) is not None, 30.0, "tick 2's command")
+    client.publish_tick(DT_NS, names, q, z, z, "left_stance", pose)
+    wait_for(lambda: client.get("/archie/joint_command", DT_NS) is not None, 30.0, "tick 1's late command")
+    # a tick that never completes is dropped once buffer_size (20) newer ticks were answered
+    client.pub_traj.publish(client.trajectory_msg(3 * DT_NS, names, q, z, z))  # no phase, no pelvis
+    for k in range(4, 25):
+        client.publish_tick(k * DT_NS, names, q, z, z, "left_stance", pose)
+    wait_for(lambda: client.get("/archie/joint_command", 24 * DT_NS) is not None, 30.0, "tick 24's command")
+    wait_for(lambda: "dropping incomplete reference stamped 15000000 ns (missing phase, pelvis)" in node.log(),
              10.0, "the stale warning")
-    assert client.get("/archie/joint_command", DT_NS) is None
+    assert client.get("/archie/joint_command", 3 * DT_NS) is None
 
 
 @pytest.mark.parametrize("param", ["friction_coefficient:=-0.5", "double_support_root:=middle",

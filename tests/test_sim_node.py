@@ -15,7 +15,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from archie_description.ros_common import clock_qos, latched_qos, stream_qos  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -28,12 +28,7 @@ from ros_helpers import NodeProcess, next_domain_id, ros_env, wait_for  # noqa: 
 MODEL = load_model()
 NAMES = list(MODEL.joint_names)
 DT_NS = 5_000_000
-STREAM = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                    history=HistoryPolicy.KEEP_LAST, depth=100)
-CLOCK = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                   history=HistoryPolicy.KEEP_LAST, depth=10)
-LATCHED = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     history=HistoryPolicy.KEEP_LAST, depth=1)
+STREAM, CLOCK, LATCHED = stream_qos(), clock_qos(), latched_qos()  # docs/interfaces.md
 
 
 def ns(stamp) -> int:

@@ -1,12 +1,16 @@
 """Pairs the parts of one reference tick by exact stamp (ROS-free).
 
 A tick is complete when its trajectory, support phase and pelvis pose (equal stamps, integer
-nanoseconds) have all arrived. A completed tick makes every older incomplete tick stale
-(dropped, reported); parts older than the last completed tick are dropped on arrival; beyond
+nanoseconds) have all arrived. The three topics are separate DDS streams, so the parts of
+neighbouring ticks may arrive interleaved (a replay at a high rate, or a gait node publishing
+ahead of the clock): a newer tick completing first does not make an older one stale. A tick
+is stale once `capacity` newer ticks have completed: its waiting parts are dropped (reported)
+and later parts of it are dropped on arrival, as are parts of a tick already answered; beyond
 `capacity` waiting ticks the oldest is dropped.
 """
 from __future__ import annotations
 
+import bisect
 from typing import Any
 
 PARTS = ("trajectory", "phase", "pelvis")
@@ -16,16 +20,20 @@ class ReferenceBuffer:
     def __init__(self, capacity: int):
         self.capacity = int(capacity)
         self.pending: dict[int, dict[str, Any]] = {}
-        self.last_done_ns: int | None = None
+        self.done: list[int] = []      # the last `capacity` completed stamps, ascending
         self.rejected: list[int] = []  # ticks with a bad part (most recent 100)
+
+    def _stale(self, stamp_ns: int) -> bool:
+        return len(self.done) >= self.capacity and stamp_ns < self.done[0]
 
     def offer(self, stamp_ns: int, part: str, value: Any) -> tuple[dict[str, Any] | None, list[str]]:
         """Add one part; returns (the complete tick's parts or None, warnings)."""
         if part not in PARTS:
             raise ValueError(f"unknown reference part {part!r}")
         warnings: list[str] = []
-        if self.last_done_ns is not None and stamp_ns <= self.last_done_ns:
-            return None, [f"dropping stale {part} stamped {stamp_ns} ns: tick {self.last_done_ns} ns already answered"]
+        if stamp_ns in self.done or self._stale(stamp_ns):
+            return None, [f"dropping stale {part} stamped {stamp_ns} ns: that tick was answered or "
+                          f"{self.capacity} newer ticks were"]
         if stamp_ns in self.rejected:
             return None, [f"dropping {part} stamped {stamp_ns} ns: another part of that tick was bad"]
         entry = self.pending.setdefault(stamp_ns, {})
@@ -34,10 +42,11 @@ class ReferenceBuffer:
         entry[part] = value
         if len(entry) == len(PARTS):
             del self.pending[stamp_ns]
-            for old in sorted(s for s in self.pending if s < stamp_ns):
-                warnings.append(self._drop_message(old, "a newer tick completed"))
+            bisect.insort(self.done, stamp_ns)
+            del self.done[:-self.capacity]
+            for old in sorted(s for s in self.pending if self._stale(s)):
+                warnings.append(self._drop_message(old, f"{self.capacity} newer ticks completed"))
                 del self.pending[old]
-            self.last_done_ns = stamp_ns
             return entry, warnings
         while len(self.pending) > self.capacity:
             old = min(self.pending)
