@@ -9,7 +9,18 @@ PYTHON="${PYTHON:-python3}"
 cd "$ROOT"
 if [ ! -x "$VENV/bin/python" ]; then
   echo "[setup] creating venv $VENV" >&2
-  "$PYTHON" -m venv "$VENV"
+  if ! "$PYTHON" -m venv "$VENV"; then
+    # Debian/Ubuntu ship venv separately (python3-venv); install it when we may, else say so.
+    rm -rf "$VENV"
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+      echo "[setup] installing python3-venv with apt-get" >&2
+      apt-get update -qq >&2 && apt-get install -y -qq python3-venv >&2
+      "$PYTHON" -m venv "$VENV"
+    else
+      echo "[setup] error: '$PYTHON -m venv' failed; install the venv module (Debian/Ubuntu: sudo apt-get install python3-venv)" >&2
+      exit 1
+    fi
+  fi
 fi
 stamp="$VENV/.archie-install-hash"
 hash=$(cat requirements.txt constraints.txt ros2_ws/src/*/setup.py ros2_ws/src/*/setup.cfg | sha256sum | cut -d' ' -f1)
