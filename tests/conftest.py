@@ -1,4 +1,13 @@
 import sys
 from pathlib import Path
 
+import pytest
+
 sys.path.insert(0, str(Path(__file__).parent))
+
+
+@pytest.fixture(scope="session")
+def model():
+    """The Archie model from the packaged parameter file (one load for the whole suite)."""
+    from archie_description import load_model
+    return load_model()

@@ -1,7 +1,6 @@
 """Admissibility monitor, support-polygon geometry, reference pairing and parameter checks."""
 import numpy as np
 import pytest
-from archie_description.model import load_model
 from archie_dynamics import admissibility as adm
 from archie_dynamics.pairing import ReferenceBuffer
 from archie_dynamics.params import PARAMETERS, validate
@@ -9,11 +8,6 @@ from archie_dynamics.solver import InverseDynamics
 from archie_dynamics.synthetic import joints_from_task
 
 pytestmark = pytest.mark.timeout(60)
-
-
-@pytest.fixture(scope="module")
-def model():
-    return load_model()
 
 
 def test_polygon_signed_distance():

@@ -2,7 +2,6 @@
 import numpy as np
 import pinocchio as pin
 import pytest
-from archie_description.model import load_model
 from archie_dynamics.admissibility import rectangle_margin
 from archie_dynamics.pinocchio_reference import PinocchioReference
 from archie_dynamics.solver import InverseDynamics
@@ -10,11 +9,6 @@ from archie_dynamics.synthetic import sample_motion, shift_and_step
 
 pytestmark = pytest.mark.timeout(120)
 LEG = {"left": 0, "right": 1}
-
-
-@pytest.fixture(scope="module")
-def model():
-    return load_model()
 
 
 @pytest.fixture(scope="module")

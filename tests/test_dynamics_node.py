@@ -6,18 +6,12 @@ import subprocess
 
 import numpy as np
 import pytest
-from archie_description.model import load_model
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from ros_helpers import VENV_BIN, NodeProcess, next_domain_id, ros_env, wait_for
 
 pytestmark = pytest.mark.timeout(120)
 DT_NS = 5_000_000
-
-
-@pytest.fixture(scope="module")
-def model():
-    return load_model()
 
 
 @pytest.fixture

@@ -1,17 +1,11 @@
 """archie_dynamics core against Pinocchio on the URDF (single support, static)."""
 import numpy as np
 import pytest
-from archie_description.model import load_model
 from archie_dynamics.pinocchio_reference import PinocchioReference
 from archie_dynamics.solver import InverseDynamics
 
 pytestmark = pytest.mark.timeout(120)
 N_RANDOM = 1000
-
-
-@pytest.fixture(scope="module")
-def model():
-    return load_model()
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from archie_description import dh
-from archie_description.model import load_model, model_from_dict
+from archie_description.model import model_from_dict
 from archie_description.pinocchio_model import build_pinocchio_model, configuration
 from archie_gait.leg_kinematics import IKError
 from archie_gait.params import GaitParams
@@ -19,11 +19,6 @@ pytestmark = pytest.mark.timeout(120)
 # rates up to ~1.5 m/s in double support; a preview controller with R = 1e-6 lags such
 # ramps by about 1 mm. 2 mm is twice the measured 0.9 mm and 4 % of the 50 mm foot margin.
 ZMP_TRACKING_BOUND_M = 0.002
-
-
-@pytest.fixture(scope="module")
-def model():
-    return load_model()
 
 
 @pytest.fixture(scope="module")
