@@ -131,6 +131,32 @@ def test_interleaved_ticks_are_answered_and_old_incomplete_ones_dropped(model, r
     assert client.get("/archie/joint_command", 3 * DT_NS) is None
 
 
+def test_a_retried_tick_gets_its_command_again(model, running):
+    """Lockstep retry: the gait re-sends a tick when the simulator re-publishes its clock (a
+    message was lost before DDS matching); the node re-sends the same command, nothing else."""
+    import time
+    node, client = running
+    names = list(model.joint_names)
+    q, z = model.nominal_joint_positions_rad(), np.zeros(10)
+    pose = np.eye(4)
+    pose[2, 3] = model.nominal_pelvis_height_m
+    stamp = 7 * DT_NS
+    client.publish_tick(stamp, names, q, z, z, "double_support", pose)
+    wait_for(lambda: client.get("/archie/joint_command", stamp) is not None, 30.0, f"the command\n{node.log()}")
+    first = client.get("/archie/joint_command", stamp)[1]
+    before = dict(client.arrivals)
+    client.publish_tick(stamp, names, q, z, z, "double_support", pose)
+    wait_for(lambda: client.arrivals["/archie/joint_command"] == before["/archie/joint_command"] + 1, 30.0,
+             f"the re-sent command\n{node.log()}")
+    again = client.get("/archie/joint_command", stamp)[1]
+    assert list(again.effort) == list(first.effort) and list(again.position) == list(first.position)
+    time.sleep(0.5)
+    assert {t: n for t, n in client.arrivals.items() if t != "/archie/joint_command"} == \
+        {t: n for t, n in before.items() if t != "/archie/joint_command"}
+    log = node.log()
+    assert "lockstep retry" in log and "stale" not in log
+
+
 @pytest.mark.parametrize("param", ["friction_coefficient:=-0.5", "double_support_root:=middle",
                                    "distribution_method:=magic", "buffer_size:=0"])
 def test_out_of_range_parameter_refuses_to_start(param):

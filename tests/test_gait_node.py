@@ -143,7 +143,19 @@ def test_lockstep_one_reference_per_tick_equal_to_plan(domain):
             t_end = time.monotonic() + 0.5
             h.spin_until(lambda: time.monotonic() > t_end, 2.0, "late messages")
             for key, msgs in h.got.items():
-                assert [s for s, _ in msgs] == [k * DT_NS for k in range(total)], f"{key}: not one message per tick"
+                # a re-published /clock is a lockstep retry: that tick is sent again, unchanged
+                stamps = [s for s, _ in msgs]
+                assert sorted(set(stamps)) == [k * DT_NS for k in range(total)], f"{key}: not every tick"
+                assert stamps == sorted(stamps), f"{key}: out of order"
+                for k in range(7, total, 7):  # (tick 0: the harness may publish before every /clock reader matched)
+                    assert stamps.count(k * DT_NS) >= 2, f"{key}: retried tick {k} not re-sent"
+                first = {}
+                for s, m in msgs:
+                    if s in first:
+                        assert m == first[s], f"{key}: re-sent tick {s} ns differs"
+                    first.setdefault(s, m)
+                h.got[key] = sorted(first.items())
+            assert "lockstep retry" in proc.log()
             for k in range(plan.n):
                 _check_tick(h, k, plan, k, hold=(k == plan.n - 1))
             for k in range(plan.n, total):

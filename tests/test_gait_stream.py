@@ -64,3 +64,20 @@ def test_lookahead_emits_each_tick_once_ahead_of_the_clock(plan):
         assert a.sample == b.sample and np.array_equal(a.q_rad, b.q_rad)
     # a simulation reset (clock back by more than the lookahead) restarts from the reached tick
     assert [r.tick for r in ahead.on_time_ahead(10 * DT, 2)] == [10, 11, 12]
+
+
+def test_resend_repeats_the_emitted_ticks_of_a_retried_clock(plan):
+    s = ReferenceStream(plan, DT)
+    assert s.resend(0, 1) == []  # nothing emitted yet
+    s.request_start()
+    sent = s.on_time_ahead(10 * DT, 2)
+    assert [r.tick for r in sent] == [10, 11, 12]
+    again = s.resend(10 * DT, 2)
+    assert [r.tick for r in again] == [10, 11, 12]
+    for a, b in zip(sent, again):
+        assert (a.stamp_ns, a.sample, a.state, a.phase) == (b.stamp_ns, b.sample, b.state, b.phase)
+        np.testing.assert_array_equal(a.q_rad, b.q_rad)
+        np.testing.assert_array_equal(a.qdd_rad_s2, b.qdd_rad_s2)
+    assert [r.tick for r in s.resend(12 * DT, 2)] == [12]  # never beyond what was emitted
+    assert s.resend(13 * DT, 2) == []
+    assert [r.tick for r in s.on_time_ahead(11 * DT, 2)] == [13]  # resend did not move the stream

@@ -50,6 +50,7 @@ class ReferenceClient:
         self.pub_pelvis = self.node.create_publisher(PoseStamped, "/gait/pelvis_reference", STREAM_QOS)
         self.lock = threading.Lock()
         self.received: dict[str, dict[int, tuple[float, object]]] = {t: {} for t in OUTPUTS}
+        self.arrivals: dict[str, int] = {t: 0 for t in OUTPUTS}  # every message, repeats included
         for topic, cls in OUTPUTS.items():
             self.node.create_subscription(cls, topic, self._callback(topic), STREAM_QOS)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -69,6 +70,7 @@ class ReferenceClient:
             stamp = msg.header.stamp
             with self.lock:
                 self.received[topic][stamp.sec * 1_000_000_000 + stamp.nanosec] = (time.perf_counter(), msg)
+                self.arrivals[topic] += 1
         return store
 
     def matched(self) -> bool:

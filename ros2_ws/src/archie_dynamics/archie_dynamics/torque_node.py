@@ -8,10 +8,13 @@ effort = inverse-dynamics torque, model joint order), /dynamics/{left,right}_foo
 (sole frames), /dynamics/zmp (world) and /dynamics/admissibility (DiagnosticArray).
 A trajectory point without accelerations gets them by backward difference of the velocities
 of the previous tick (zero for the first tick). Bad input is logged and dropped.
+A trajectory for a tick already answered is a retry (the gait re-sends a tick when the lockstep
+simulator re-publishes its clock): the command sent for it is published again, unchanged.
 """
 from __future__ import annotations
 
 import sys
+from collections import OrderedDict
 
 import numpy as np
 from archie_description.model import load_model
@@ -65,6 +68,7 @@ class TorqueNode(Node):
                                    self.cfg.distribution_method)
         self.buffer = ReferenceBuffer(self.cfg.buffer_size)
         self.prev_velocity: tuple[int, np.ndarray] | None = None
+        self.sent_commands: OrderedDict[int, JointState] = OrderedDict()  # stamp -> command, last buffer_size
         self.pub_cmd = self.create_publisher(JointState, "/archie/joint_command", STREAM_QOS)
         self.pub_wrench = {leg: self.create_publisher(WrenchStamped, f"/dynamics/{leg}_foot_wrench", STREAM_QOS)
                            for leg in ("left", "right")}
@@ -96,6 +100,10 @@ class TorqueNode(Node):
                 qdd = None
         except ValueError as exc:
             return self._bad(stamp, "joint trajectory", str(exc))
+        if stamp in self.sent_commands:
+            self.get_logger().info(f"trajectory stamped {stamp} ns again (lockstep retry): re-sending its command")
+            self.pub_cmd.publish(self.sent_commands[stamp])
+            return
         self._offer(stamp, "trajectory", (q, qd, qdd))
 
     def on_phase(self, msg: Header) -> None:
@@ -115,6 +123,8 @@ class TorqueNode(Node):
         self._offer(stamp, "pelvis", pose)
 
     def _offer(self, stamp: int, part: str, value) -> None:
+        if stamp in self.sent_commands:  # the other parts of a retried tick: answered already
+            return
         tick, warnings = self.buffer.offer(stamp, part, value)
         for w in warnings:
             self.get_logger().warning(w)
@@ -140,6 +150,9 @@ class TorqueNode(Node):
         cmd = JointState(header=header, name=self.joint_names, position=q.tolist(), velocity=qd.tolist(),
                          effort=res.tau_nm[0].tolist())
         self.pub_cmd.publish(cmd)
+        self.sent_commands[stamp_ns] = cmd
+        while len(self.sent_commands) > self.cfg.buffer_size:
+            self.sent_commands.popitem(last=False)
         for i, leg in enumerate(("left", "right")):
             w = WrenchStamped()
             w.header.stamp = header.stamp

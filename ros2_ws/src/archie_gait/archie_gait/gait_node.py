@@ -1,8 +1,11 @@
 """gait_node: publishes the planned walk one control tick at a time (docs/interfaces.md).
 
 Driven by ROS time: with use_sim_time it subscribes to /clock itself and emits the
-reference of tick k = floor(t / dt) once, when /clock reaches it (re-published clocks are
-ignored); without it a wall timer at the control period does the same. Before the start
+reference of tick k = floor(t / dt) once, when /clock reaches it; without it a wall timer at
+the control period does the same. A /clock equal to the previous one is a lockstep retry
+(the simulator re-publishes its clock while it waits for a command): the references of that
+tick and the lookahead are sent again, so a message lost before DDS matching cannot stall
+the run. Before the start
 (autostart or /gait/start) and after the end it publishes the standing reference.
 """
 from __future__ import annotations
@@ -119,8 +122,10 @@ def _make_node():
             if values["autostart"]:
                 self.stream.request_start()
             self.sim_time = bool(self.get_parameter("use_sim_time").value)
+            self._last_clock_ns = None
+            self.resent = 0
             if self.sim_time:
-                self.create_subscription(Clock, "/clock", lambda m: self._on_time(stamp_to_ns(m.clock)), clock_qos)
+                self.create_subscription(Clock, "/clock", self._on_clock, clock_qos)
             else:
                 self.create_timer(dt_ns * 1e-9, lambda: self._on_time(self.get_clock().now().nanoseconds))
             self.get_logger().info(
@@ -138,6 +143,20 @@ def _make_node():
                 self.state = state
                 self.pub_state.publish(String(data=state))
                 self.get_logger().info(f"walk state: {state}")
+
+        def _on_clock(self, msg):
+            now_ns = stamp_to_ns(msg.clock)
+            if now_ns == self._last_clock_ns:
+                refs = self.stream.resend(now_ns, self.lookahead_ticks)
+                if refs:
+                    self.resent += len(refs)
+                    self.get_logger().info(f"/clock re-published at {now_ns * 1e-9:.3f} s (lockstep retry): "
+                                           f"re-sending ticks {refs[0].tick}..{refs[-1].tick}")
+                for ref in refs:
+                    self._publish_reference(ref)
+                return
+            self._last_clock_ns = now_ns
+            self._on_time(now_ns)
 
         def _on_time(self, now_ns: int):
             for ref in self.stream.on_time_ahead(now_ns, self.lookahead_ticks):

@@ -89,6 +89,17 @@ class ReferenceStream:
             out.append(self.reference(t))
         return out
 
+    def resend(self, now_ns: int, lookahead_ticks: int) -> list[Reference]:
+        """The already emitted references of the tick reached at now_ns and up to
+        `lookahead_ticks` past it (in order), for a lockstep retry: a simulator that re-publishes
+        the same /clock is still waiting for that tick, so a message of the gait -> torque ->
+        simulator chain was lost (typically the first one, sent before DDS matched the
+        endpoints). The references are recomputed, identical to the first emission."""
+        tick = self.tick_of(now_ns)
+        if self.last_tick is None or tick > self.last_tick:
+            return []
+        return [self.reference(t) for t in range(tick, min(tick + lookahead_ticks, self.last_tick) + 1)]
+
     def reference(self, tick: int) -> Reference:
         p = self.plan
         state = self.state_at(tick)

@@ -3,7 +3,9 @@ over DDS, independently of the recorder, and on SIGINT writes what it saw to JSO
 and last pelvis pose (/sim/pelvis_odometry), the last /sim/status values and message counts.
 The walk command compares these live numbers with the analysis of the bag.
 
-    python -m archie_sim.walk_monitor --ready FILE --out FILE --wait TOPIC=N [...]
+    python -m archie_sim.walk_monitor --ready FILE --out FILE --wait [pub:]TOPIC=N [...]
+
+`TOPIC=N` waits for N subscribers of TOPIC, `pub:TOPIC=N` for N publishers.
 """
 from __future__ import annotations
 
@@ -34,7 +36,8 @@ class WalkMonitor(Node):
         self._timer = self.create_timer(0.05, self._check_graph)
 
     def _check_graph(self):
-        missing = {t: n for t, n in self.wait.items() if self.count_subscribers(t) < n}
+        missing = {t: n for t, n in self.wait.items()
+                   if (self.count_publishers(t[4:]) if t.startswith("pub:") else self.count_subscribers(t)) < n}
         if not missing:
             self.ready.write_text("ready\n")
             self._timer.cancel()
@@ -67,7 +70,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="follow an Archie walk live")
     ap.add_argument("--ready", type=Path, required=True, help="file written once the nodes are discovered")
     ap.add_argument("--out", type=Path, required=True, help="JSON written on SIGINT")
-    ap.add_argument("--wait", nargs="*", default=[], help="TOPIC=N: wait for N subscribers of TOPIC")
+    ap.add_argument("--wait", nargs="*", default=[], help="TOPIC=N: wait for N subscribers of TOPIC; pub:TOPIC=N: for N publishers")
     ap.add_argument("--timeout", type=float, default=60.0)
     a, ros_args = ap.parse_known_args(argv)
     wait = {t: int(n) for t, n in (w.rsplit("=", 1) for w in a.wait)}

@@ -113,6 +113,21 @@ def _wait_ready(ready: Path, monitor: subprocess.Popen, timeout: float) -> None:
     raise RuntimeError("nodes did not come up in time")
 
 
+SIM_EXIT_MEANING = {0: "run finished", 2: "bad parameters", 3: "the robot fell",
+                    4: "lockstep timeout: a tick's command never came"}
+
+
+def _log_tails(log_dir: Path, names=("sim", "gait", "torque", "recorder"), lines: int = 8) -> str:
+    """The last lines of each node's log, for a failed run's message (CI shows only stderr)."""
+    out = []
+    for name in names:
+        path = log_dir / f"{name}.log"
+        if path.exists():
+            tail = path.read_text(errors="replace").splitlines()[-lines:]
+            out.append(f"--- {path.name} (last {len(tail)} lines)\n" + "\n".join(tail))
+    return "\n".join(out)
+
+
 def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path) -> dict[str, dict]:
     """Parameter files for the four nodes (ROS params-file layout)."""
     lengths = a.step_length * a.steps if len(a.step_length) == 1 else a.step_length
@@ -179,7 +194,10 @@ def main(argv=None) -> int:
         monitor = procs.start_cmd("monitor", [
             sys.executable, "-m", "archie_sim.walk_monitor", "--ready", str(run / "logs" / "ready"),
             "--out", str(live_path), "--timeout", "60", "--wait",
-            "/joint_states=1", "/gait/joint_trajectory=2", "/archie/joint_command=1", "/sim/pelvis_odometry=2"])
+            # every node's endpoints: the gait plans in its constructor and can come up last
+            "/joint_states=1", "/gait/joint_trajectory=2", "/archie/joint_command=1", "/sim/pelvis_odometry=2",
+            "pub:/gait/joint_trajectory=1", "pub:/gait/support_phase=1", "pub:/gait/pelvis_reference=1",
+            "pub:/archie/joint_command=1"])
         _wait_ready(run / "logs" / "ready", monitor, 90.0)
         t0 = time.monotonic()
         sim = procs.start("sim", "sim_node", files["sim"])
@@ -195,15 +213,20 @@ def main(argv=None) -> int:
         procs.stop("monitor")
         recorder_code = procs.stop("recorder")
         procs.stop_all()
+    if sim_code not in (0, None):
+        print(f"[archie_walk] sim_node exited with {sim_code} "
+              f"({SIM_EXIT_MEANING.get(sim_code, 'unexpected')})", file=sys.stderr)
     if not (bag_dir / "metadata.yaml").exists():
-        print(f"[archie_walk] no bag written (recorder exit {recorder_code}); see {run / 'logs'}", file=sys.stderr)
+        print(f"[archie_walk] no bag written (recorder exit {recorder_code}); see {run / 'logs'}\n"
+              f"{_log_tails(run / 'logs')}", file=sys.stderr)
         return EXIT_PIPELINE_FAILED
 
     from .bag_reader import BagError
     try:
         summary = run_summary(bag_dir, run / "analysis", analysis=not a.no_analysis, wall_time_s=wall)
     except BagError as exc:
-        print(f"[archie_walk] the run's bag cannot be analysed: {exc}; see {run / 'logs'}", file=sys.stderr)
+        print(f"[archie_walk] the run's bag cannot be analysed: {exc}; see {run / 'logs'}\n"
+              f"{_log_tails(run / 'logs')}", file=sys.stderr)
         return EXIT_PIPELINE_FAILED
     summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
                     "sim_exit_code": sim_code, "time_mode": a.time_mode, "step_lengths_m": list(lengths)})
