@@ -24,6 +24,7 @@ MARGIN_BOUND_M = 0.02
 MARGIN_SHARE = 0.99
 MIN_WORST_MARGIN_M = 0.01
 TAU_RMS_BOUND_NM = 0.5
+LOOKAHEAD = 3  # archie_walk's lockstep default (--lookahead-ticks)
 STREAMS_PER_TICK = ("/joint_states", "/archie/joint_command", "/gait/joint_trajectory", "/gait/support_phase",
                     "/dynamics/zmp", "/sim/left_foot_wrench", "/sim/zmp", "/sim/pelvis_odometry")
 
@@ -83,8 +84,8 @@ def test_paper_walk_bag_reads_back_with_rosbags_and_mcap(paper_walk):
     ticks = counts["/joint_states"]
     assert ticks == s["message_counts"]["/joint_states"]
     assert ticks >= 0.95 * s["duration_s"] * 200
-    for topic in STREAMS_PER_TICK:
-        assert abs(counts[topic] - ticks) <= 2, (topic, counts[topic], ticks)
+    for topic in STREAMS_PER_TICK:  # the gait runs up to LOOKAHEAD ticks ahead of the simulator's last tick
+        assert abs(counts[topic] - ticks) <= LOOKAHEAD + 1, (topic, counts[topic], ticks)
     assert counts["/robot_description"] == 1
     mcap_counts: dict[str, int] = {}
     files = sorted(bag.glob("*.mcap"))
@@ -147,7 +148,7 @@ def test_analysis_agrees_with_the_live_run(paper_walk):
     assert s["distance_walked_m"] == pytest.approx(live["distance_walked_m"], abs=1e-9)
     assert s["fell"] == (live["status"]["fallen"] == "true")
     assert s["missed_commands"] == int(live["status"]["missed_commands"])
-    assert s["message_counts"]["/sim/pelvis_odometry"] == live["message_counts"]["/sim/pelvis_odometry"]
+    assert s["message_counts"]["/sim/pelvis_odometry"] == int(live["status"]["ticks"]) + 1  # ticks 0..n
     assert s["message_counts"]["/sim/status"] == live["message_counts"]["/sim/status"]
     # archie_analyze run again on the bag, as a user would, reproduces the run's summary.
     exe = Path(sys.executable).parent / "archie_analyze"
@@ -171,6 +172,6 @@ def test_realtime_mode_runs_end_to_end(tmp_path):
     assert status["time_mode"] == "realtime" and status["run_finished"] == "true"
     ticks = int(status["ticks"])
     assert int(status["commands_applied"]) + int(status["missed_commands"]) >= ticks - 1
-    assert s["message_counts"]["/joint_states"] == s["live"]["message_counts"]["/sim/pelvis_odometry"]
+    assert s["message_counts"]["/joint_states"] == ticks + 1  # ticks 0..n, seen live and in the bag
     print(f"realtime walk: success={s['success']} distance={s['distance_walked_m']:.3f} m "
           f"missed={status['missed_commands']} of {ticks} ticks")

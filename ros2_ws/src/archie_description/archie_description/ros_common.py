@@ -4,6 +4,10 @@
 - `reorder_joints`: validate a (names, values) pair against the model joint order.
 - `spin_node`: init, spin, clean shutdown on SIGINT/SIGTERM.
 - `stream_qos`, `clock_qos`, `latched_qos`: the QoS of docs/interfaces.md, defined once.
+- `lean_publisher`, `lean_subscription`, `MatchWatch`: per-tick endpoints without rclpy's
+  default QoS-event handlers (each adds a waitable that every executor wait rebuilds: a large
+  share of a node's CPU at 200 Hz), and a 1 Hz check that warns instead when a discovered
+  endpoint did not match (incompatible QoS or type), which is what those handlers reported.
 """
 from __future__ import annotations
 
@@ -34,6 +38,85 @@ def latched_qos():
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                       history=HistoryPolicy.KEEP_LAST, depth=1)
+
+
+def lean_publisher(node, msg_type, topic: str, qos):
+    """create_publisher without the default QoS-event handlers (see MatchWatch)."""
+    from rclpy.event_handler import PublisherEventCallbacks
+    return node.create_publisher(msg_type, topic, qos,
+                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+
+def lean_subscription(node, msg_type, topic: str, callback, qos, raw: bool = False, callback_group=None):
+    """create_subscription without the default QoS-event handlers (see MatchWatch)."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+    return node.create_subscription(msg_type, topic, callback, qos, raw=raw, callback_group=callback_group,
+                                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+
+
+def polled_callback_group():
+    """A callback group whose entities the executor never waits on or runs: the node takes
+    their messages itself (`take_all`), e.g. from a timer. For a high-rate consumer that need
+    not react to each message (the recorder), this replaces one executor wait per message with
+    one per poll."""
+    from rclpy.callback_groups import CallbackGroup
+
+    class PolledCallbackGroup(CallbackGroup):
+        def can_execute(self, entity) -> bool:
+            return False
+
+        def beginning_execution(self, entity) -> bool:
+            return False
+
+        def ending_execution(self, entity) -> None:
+            pass
+
+    return PolledCallbackGroup()
+
+
+def take_all(subscription, limit: int = 1000) -> list:
+    """Every message waiting in `subscription` (at most `limit`), oldest first; raw bytes for a
+    raw subscription."""
+    out = []
+    with subscription.handle:
+        for _ in range(limit):
+            info = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+            if info is None:
+                break
+            out.append(info[0])
+    return out
+
+
+class MatchWatch:
+    """Warns (once per topic and count) when `node` discovers more publishers of a topic it
+    subscribes, or more subscribers of a topic it publishes, than its endpoint matched: an
+    incompatible QoS or message type, reported by the graph instead of per-endpoint event
+    handlers. Checks every `period_s` of wall (steady) time."""
+
+    def __init__(self, node, endpoints: Iterable[Any], period_s: float = 1.0):
+        from rclpy.clock import Clock, ClockType
+        self.node, self.endpoints, self._warned = node, list(endpoints), {}
+        node.create_timer(period_s, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def unmatched(self) -> dict[str, tuple[int, int]]:
+        """{topic: (discovered, matched)} for endpoints with unmatched peers."""
+        out = {}
+        for ep in self.endpoints:
+            if hasattr(ep, "get_subscription_count"):  # a publisher: its subscribers
+                found, matched = self.node.count_subscribers(ep.topic_name), ep.get_subscription_count()
+            else:
+                found, matched = self.node.count_publishers(ep.topic_name), ep.get_publisher_count()
+            if found > matched:
+                out[ep.topic_name] = (found, matched)
+        return out
+
+    def check(self) -> None:
+        for topic, (found, matched) in self.unmatched().items():
+            if self._warned.get(topic) != (found, matched):
+                self._warned[topic] = (found, matched)
+                self.node.get_logger().warning(
+                    f"{topic}: {found} peer endpoint(s) discovered, {matched} matched: incompatible QoS or "
+                    f"message type (docs/interfaces.md gives each topic's QoS)")
 
 
 def declare_from_spec(node, spec: Iterable[tuple[str, Any, str]]) -> dict[str, Any]:

@@ -18,7 +18,8 @@ from collections import OrderedDict
 
 import numpy as np
 from archie_description.model import load_model
-from archie_description.ros_common import declare_from_spec, reorder_joints, spin_node, stamp_to_ns, stream_qos
+from archie_description.ros_common import (MatchWatch, declare_from_spec, lean_publisher, lean_subscription,
+                                           reorder_joints, spin_node, stamp_to_ns, stream_qos)
 from rclpy.node import Node
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -69,14 +70,15 @@ class TorqueNode(Node):
         self.buffer = ReferenceBuffer(self.cfg.buffer_size)
         self.prev_velocity: tuple[int, np.ndarray] | None = None
         self.sent_commands: OrderedDict[int, JointState] = OrderedDict()  # stamp -> command, last buffer_size
-        self.pub_cmd = self.create_publisher(JointState, "/archie/joint_command", STREAM_QOS)
-        self.pub_wrench = {leg: self.create_publisher(WrenchStamped, f"/dynamics/{leg}_foot_wrench", STREAM_QOS)
+        self.pub_cmd = lean_publisher(self, JointState, "/archie/joint_command", STREAM_QOS)
+        self.pub_wrench = {leg: lean_publisher(self, WrenchStamped, f"/dynamics/{leg}_foot_wrench", STREAM_QOS)
                            for leg in ("left", "right")}
-        self.pub_zmp = self.create_publisher(PointStamped, "/dynamics/zmp", STREAM_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/dynamics/admissibility", STREAM_QOS)
-        self.create_subscription(JointTrajectory, "/gait/joint_trajectory", self.on_trajectory, STREAM_QOS)
-        self.create_subscription(Header, "/gait/support_phase", self.on_phase, STREAM_QOS)
-        self.create_subscription(PoseStamped, "/gait/pelvis_reference", self.on_pelvis, STREAM_QOS)
+        self.pub_zmp = lean_publisher(self, PointStamped, "/dynamics/zmp", STREAM_QOS)
+        self.pub_diag = lean_publisher(self, DiagnosticArray, "/dynamics/admissibility", STREAM_QOS)
+        subs = [lean_subscription(self, JointTrajectory, "/gait/joint_trajectory", self.on_trajectory, STREAM_QOS),
+                lean_subscription(self, Header, "/gait/support_phase", self.on_phase, STREAM_QOS),
+                lean_subscription(self, PoseStamped, "/gait/pelvis_reference", self.on_pelvis, STREAM_QOS)]
+        self.match_watch = MatchWatch(self, [self.pub_cmd, *self.pub_wrench.values(), self.pub_zmp, self.pub_diag, *subs])
         self.get_logger().info(
             f"torque_node ready: mu={self.cfg.friction_coefficient}, split={self.cfg.distribution_method}, "
             f"double-support root={self.cfg.double_support_root}")

@@ -83,7 +83,8 @@ def _make_node():
 
     from archie_description.model import load_model
     from archie_description import ros_common
-    from archie_description.ros_common import declare_from_spec, ns_to_stamp, stamp_to_ns
+    from archie_description.ros_common import (MatchWatch, declare_from_spec, lean_publisher, lean_subscription,
+                                               ns_to_stamp, stamp_to_ns)
 
     from .leg_kinematics import IKError
     from .planner import plan_walk
@@ -109,14 +110,16 @@ def _make_node():
             self.stream = ReferenceStream(self.plan, dt_ns)
             self.lookahead_ticks = int(values["lookahead_ticks"])
             self.joint_names = list(model.joint_names)
-            self.pub_traj = self.create_publisher(JointTrajectory, "/gait/joint_trajectory", stream_qos)
-            self.pub_js = self.create_publisher(JointState, "/gait/joint_reference", stream_qos)
-            self.pub_phase = self.create_publisher(Header, "/gait/support_phase", stream_qos)
-            self.pub_pelvis = self.create_publisher(PoseStamped, "/gait/pelvis_reference", stream_qos)
-            self.pub_zmp = self.create_publisher(PointStamped, "/gait/zmp_reference", stream_qos)
-            self.pub_com = self.create_publisher(PointStamped, "/gait/com_reference", stream_qos)
+            self.pub_traj = lean_publisher(self, JointTrajectory, "/gait/joint_trajectory", stream_qos)
+            self.pub_js = lean_publisher(self, JointState, "/gait/joint_reference", stream_qos)
+            self.pub_phase = lean_publisher(self, Header, "/gait/support_phase", stream_qos)
+            self.pub_pelvis = lean_publisher(self, PoseStamped, "/gait/pelvis_reference", stream_qos)
+            self.pub_zmp = lean_publisher(self, PointStamped, "/gait/zmp_reference", stream_qos)
+            self.pub_com = lean_publisher(self, PointStamped, "/gait/com_reference", stream_qos)
             self.pub_state = self.create_publisher(String, "/gait/walk_state", latched_qos)
             self.create_service(Trigger, "/gait/start", self._on_start)
+            self.match_watch = MatchWatch(self, [self.pub_traj, self.pub_js, self.pub_phase, self.pub_pelvis,
+                                                 self.pub_zmp, self.pub_com])
             self.state = None
             self._publish_state("standing")
             if values["autostart"]:
@@ -125,7 +128,7 @@ def _make_node():
             self._last_clock_ns = None
             self.resent = 0
             if self.sim_time:
-                self.create_subscription(Clock, "/clock", self._on_clock, clock_qos)
+                lean_subscription(self, Clock, "/clock", self._on_clock, clock_qos)
             else:
                 self.create_timer(dt_ns * 1e-9, lambda: self._on_time(self.get_clock().now().nanoseconds))
             self.get_logger().info(

@@ -1,8 +1,9 @@
 """recorder_node: writes the suite's topics to a rosbag2 bag (rosbags, mcap or sqlite3).
 
-Raw subscriptions (the callback gets the CDR bytes, nothing re-serialised) with the QoS of
-docs/interfaces.md; each message is stamped with its receive time on the node's ROS clock
-(sim time under use_sim_time), as `ros2 bag record` does. SIGINT/SIGTERM or the end of the
+Raw subscriptions (CDR bytes, nothing re-serialised) with the QoS of docs/interfaces.md and
+keep-all reader history, polled every `poll_period_s`; each message is stamped with the time
+it was taken on the node's ROS clock (sim time under use_sim_time), as `ros2 bag record`
+stamps its receive time. SIGINT/SIGTERM or the end of the
 run drains the pending messages and closes the bag complete (metadata.yaml written).
 """
 from __future__ import annotations
@@ -23,6 +24,8 @@ PARAMS = [
     ("output_dir", "", "bag directory to create (must not exist); empty = ./archie_bag_<date>_<time>"),
     ("storage", "mcap", "storage plugin: mcap or sqlite3"),
     ("drain_timeout_s", 2.0, "at shutdown, wall seconds to keep taking pending messages (0..30)"),
+    ("poll_period_s", 0.005, "wall seconds between two takes of every topic's queued messages (0.001..0.1); "
+                             "a message's receive time is when it was taken"),
 ]
 
 
@@ -71,7 +74,8 @@ def _make_node():
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
 
-    from archie_description.ros_common import declare_from_spec
+    from archie_description.ros_common import (MatchWatch, declare_from_spec, lean_subscription,
+                                               polled_callback_group, take_all)
 
     class RecorderNode(Node):
         def __init__(self):
@@ -85,6 +89,8 @@ def _make_node():
                     raise ValueError(f"parameter storage: {p['storage']!r}, expected one of {sorted(STORAGES)}")
                 if not 0.0 <= float(p["drain_timeout_s"]) <= 30.0:
                     raise ValueError(f"parameter drain_timeout_s: {p['drain_timeout_s']} outside 0..30")
+                if not 0.001 <= float(p["poll_period_s"]) <= 0.1:
+                    raise ValueError(f"parameter poll_period_s: {p['poll_period_s']} outside 0.001..0.1")
                 classes = {t: message_class(m) for t, m in topics.items()}
                 path = p["output_dir"] or datetime.now().strftime("archie_bag_%Y%m%d_%H%M%S")
                 self.recorder = Recorder(Path(path), topics, p["storage"],
@@ -95,14 +101,17 @@ def _make_node():
             self.drain_timeout_s = float(p["drain_timeout_s"])
             self.bag_path = Path(path)
             self._closed = False
-            clock = self.get_clock()
-            self._subs = {}
-            for topic, cls in classes.items():
-                def callback(data, topic=topic):
-                    self.recorder.on_message(topic, clock.now().nanoseconds, data)
-                    self._take_pending(topic)
-                self._subs[topic] = self.create_subscription(
-                    cls, topic, callback, rclpy_qos(topic_qos(topic), keep_all=True), raw=True)
+            # The subscriptions are polled, not executed: a steady timer takes every topic's
+            # queued messages (keep-all readers, nothing is overwritten while waiting). One
+            # executor wait per poll instead of one per message keeps the recorder's CPU low
+            # with ~20 streams at 200 Hz.
+            polled = polled_callback_group()
+            self._subs = {topic: lean_subscription(self, cls, topic, lambda _: None,
+                                                   rclpy_qos(topic_qos(topic), keep_all=True), raw=True,
+                                                   callback_group=polled)
+                          for topic, cls in classes.items()}
+            self.create_timer(float(p["poll_period_s"]), self._take_all, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.match_watch = MatchWatch(self, self._subs.values())
             # SIGINT/SIGTERM only set a flag; a steady-clock timer (fires without /clock too)
             # ends the spin between two callbacks, so the rclpy context stays valid for the
             # drain in on_shutdown and no write is interrupted half way.
@@ -112,18 +121,15 @@ def _make_node():
             self.create_timer(0.05, self._check_stop, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.get_logger().info(f"recording {len(topics)} topics to {self.bag_path} ({p['storage']})")
 
-        def _take_pending(self, topic: str, limit: int = 500) -> None:
-            """Take the messages already queued on `topic` in one go (one executor wake-up
-            per batch instead of per message: the recorder keeps up with ~20 streams at
-            200 Hz). Each gets its own receive time."""
-            sub = self._subs[topic]
-            clock = self.get_clock()
-            with sub.handle:
-                for _ in range(limit):
-                    info = sub.handle.take_message(sub.msg_type, True)
-                    if info is None:
-                        return
-                    self.recorder.on_message(topic, clock.now().nanoseconds, info[0])
+        def _take_all(self) -> int:
+            """Record every queued message of every topic, each with its take time; returns
+            how many."""
+            clock, n = self.get_clock(), 0
+            for topic, sub in self._subs.items():
+                for data in take_all(sub):
+                    self.recorder.on_message(topic, clock.now().nanoseconds, data)
+                    n += 1
+            return n
 
         def _request_stop(self, *_):
             self._stop_requested = True
@@ -133,25 +139,15 @@ def _make_node():
                 raise KeyboardInterrupt
 
         def _drain(self):
-            """Take the messages DDS already delivered but the executor has not handed over."""
-            import rclpy
-            from rclpy.executors import SingleThreadedExecutor
-            try:
-                executor = SingleThreadedExecutor(context=self.context)
-                executor.add_node(self)
-            except Exception:  # context already shut down
-                return
+            """Take what DDS still delivers after the stop, until 3 quiet polls or the timeout."""
             deadline = time.monotonic() + self.drain_timeout_s
             quiet = 0
-            while time.monotonic() < deadline and quiet < 3 and rclpy.ok(context=self.context):
-                before = self.recorder.total
+            while time.monotonic() < deadline and quiet < 3:
                 try:
-                    executor.spin_once(timeout_sec=0.05)
-                except (Exception, KeyboardInterrupt):
+                    quiet = quiet + 1 if self._take_all() == 0 else 0
+                except Exception:  # noqa: BLE001 - context already shut down
                     break
-                quiet = quiet + 1 if self.recorder.total == before else 0
-            executor.remove_node(self)
-            executor.shutdown(timeout_sec=0)
+                time.sleep(0.05)
 
         def on_shutdown(self):
             if self._closed:

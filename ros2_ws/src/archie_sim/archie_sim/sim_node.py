@@ -23,7 +23,6 @@ import time
 import numpy as np
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
@@ -33,8 +32,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from archie_description.model import LEGS, load_model
-from archie_description.ros_common import (clock_qos, declare_from_spec, latched_qos, reorder_joints, spin_node,
-                                          stamp_to_ns, stream_qos)
+from archie_description.ros_common import (MatchWatch, clock_qos, declare_from_spec, latched_qos, lean_publisher,
+                                          lean_subscription, reorder_joints, spin_node, stamp_to_ns, stream_qos)
 
 from . import sim_messages as msgs
 from .sim_config import TIME_MODES, SimConfig, param_spec
@@ -75,11 +74,10 @@ class SimNode(Node):
         self.duration_ticks = int(math.ceil(self.p["duration_s"] * 1e9 / self.dt_ns - 1e-9)) if self.p["duration_s"] > 0 else 0
         self.status_ticks = max(1, int(round(self.p["status_period_s"] * 1e9 / self.dt_ns)))
 
-        # No QoS event handlers on the per-tick publishers: each one adds waitables to every
-        # executor wait (measurable per tick); the command subscription keeps its handlers.
+        # No QoS event handlers (each adds waitables to every executor wait, measurable per
+        # tick); MatchWatch reports unmatched peers instead.
         def pub(msg_type, topic, qos):
-            return self.create_publisher(msg_type, topic, qos,
-                                         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+            return lean_publisher(self, msg_type, topic, qos)
         self.pub_clock = pub(ClockMsg, "/clock", CLOCK_QOS)
         self.pub_js = pub(JointState, "/joint_states", STREAM_QOS)
         self.pub_wrench = {t: pub(WrenchStamped, t, STREAM_QOS)
@@ -90,7 +88,9 @@ class SimNode(Node):
         self.pub_urdf = pub(String, "/robot_description", LATCHED_QOS)
         self.out = msgs.MeasurementMessages(self.model.joint_names)
         self.pub_urdf.publish(String(data=self.core.urdf_text))
-        self.sub_cmd = self.create_subscription(JointState, "/archie/joint_command", self.on_command, STREAM_QOS)
+        self.sub_cmd = lean_subscription(self, JointState, "/archie/joint_command", self.on_command, STREAM_QOS)
+        self.match_watch = MatchWatch(self, [self.sub_cmd, self.pub_clock, self.pub_js, *self.pub_wrench.values(),
+                                             self.pub_zmp, self.pub_odom, self.pub_status])
 
         self.missed = 0          # realtime: ticks without a new command
         self.dropped = 0         # bad commands (logged)
@@ -162,7 +162,9 @@ class SimNode(Node):
         self.started = True
         self.t_start = self.t_progress = now
         self.get_logger().info("start: tick 0")
-        self._publish(self.core.measure())
+        m0 = self.core.measure()
+        self.pelvis_start_m = [float(v) for v in m0.pelvis_pos_in_world_m]
+        self._publish(m0)
         if self.lockstep:
             self.timer_wait.cancel()
             self.timer_wait = self.create_timer(0.05, self.on_wait_timer, clock=self.steady)
@@ -271,6 +273,12 @@ class SimNode(Node):
             "real_time_factor": self.real_time_factor(), "run_finished": finished,
             "exit_code": "" if exit_code is None else exit_code,
         }
+        # pelvis position at tick 0 and now, in world, full precision (repr): the walk's live
+        # monitor takes the distance walked from these, independently of the bag
+        start = getattr(self, "pelvis_start_m", None) or [float("nan")] * 3
+        now = [float(v) for v in m.pelvis_pos_in_world_m] if m else [float("nan")] * 3
+        for axis, a, b in zip("xyz", start, now):
+            values[f"pelvis_start_{axis}_m"], values[f"pelvis_{axis}_m"] = repr(a), repr(b)
         if level == 0 and self.missed:
             level = 1
         self.pub_status.publish(msgs.status_msg(msgs.stamp(self.core.time_ns), level, message, values))

@@ -1,6 +1,7 @@
 """Live side of the walk command: waits until the nodes are discovered, then follows the run
-over DDS, independently of the recorder, and on SIGINT writes what it saw to JSON: the first
-and last pelvis pose (/sim/pelvis_odometry), the last /sim/status values and message counts.
+over DDS, independently of the recorder, and on SIGINT writes what it saw to JSON: the last
+/sim/status values (they carry the pelvis position at tick 0 and now, so the distance walked
+needs no 200 Hz odometry subscription) and how many status messages arrived.
 The walk command compares these live numbers with the analysis of the bag.
 
     python -m archie_sim.walk_monitor --ready FILE --out FILE --wait [pub:]TOPIC=N [...]
@@ -15,9 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-from archie_description.ros_common import spin_node
+from archie_description.ros_common import lean_subscription, spin_node
 from diagnostic_msgs.msg import DiagnosticArray
-from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -27,12 +27,10 @@ class WalkMonitor(Node):
         super().__init__("archie_walk_monitor")
         self.ready, self.out, self.wait = ready, out, wait
         self.deadline = time.monotonic() + timeout_s
-        self.first_pelvis = self.last_pelvis = None
         self.status: dict[str, str] = {}
-        self.counts = {"/sim/pelvis_odometry": 0, "/sim/status": 0}
+        self.counts = {"/sim/status": 0}
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(Odometry, "/sim/pelvis_odometry", self._odom, qos)
-        self.create_subscription(DiagnosticArray, "/sim/status", self._status, qos)
+        lean_subscription(self, DiagnosticArray, "/sim/status", self._status, qos)
         self._timer = self.create_timer(0.05, self._check_graph)
 
     def _check_graph(self):
@@ -46,22 +44,21 @@ class WalkMonitor(Node):
             self.ready.write_text(f"timeout {missing}\n")
             self._timer.cancel()
 
-    def _odom(self, msg: Odometry):
-        p = msg.pose.pose.position
-        pose = [p.x, p.y, p.z]
-        if self.first_pelvis is None:
-            self.first_pelvis = pose
-        self.last_pelvis = pose
-        self.counts["/sim/pelvis_odometry"] += 1
-
     def _status(self, msg: DiagnosticArray):
         self.counts["/sim/status"] += 1
         for st in msg.status:
             self.status.update({kv.key: kv.value for kv in st.values})
 
+    def _pelvis(self, prefix: str):
+        try:
+            return [float(self.status[f"{prefix}{axis}_m"]) for axis in "xyz"]
+        except (KeyError, ValueError):
+            return None
+
     def on_shutdown(self):
-        live = {"pelvis_first_m": self.first_pelvis, "pelvis_last_m": self.last_pelvis,
-                "distance_walked_m": (self.last_pelvis[0] - self.first_pelvis[0]) if self.first_pelvis else None,
+        first, last = self._pelvis("pelvis_start_"), self._pelvis("pelvis_")
+        live = {"pelvis_first_m": first, "pelvis_last_m": last,
+                "distance_walked_m": (last[0] - first[0]) if first and last else None,
                 "status": self.status, "message_counts": self.counts}
         self.out.write_text(json.dumps(live, indent=2))
 

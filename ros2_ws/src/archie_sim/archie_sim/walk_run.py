@@ -41,6 +41,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--time-mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--control-rate-hz", type=float, default=None,
                    help="control tick rate of gait, torque and sim nodes (default 200 lockstep, 100 realtime)")
+    p.add_argument("--lookahead-ticks", type=int, default=None,
+                   help="gait publishes this many ticks ahead of the clock (default 3 lockstep, 0 realtime; 0..10)")
     p.add_argument("--gui", action="store_true", help="pybullet GUI (needs a display)")
     p.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
     p.add_argument("--out", type=Path, default=None, help="run folder (default runs/<date-time>)")
@@ -55,6 +57,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--step-length takes 1 or {a.steps} values")
     if any(not 0.0 < s <= 0.45 for s in a.step_length):
         p.error("--step-length values must be in (0, 0.45] m")
+    if a.lookahead_ticks is None:
+        # lockstep buffers future commands: publishing ahead takes the gait -> torque -> sim
+        # round trip off the critical path (measured: 1 tick 0.92x real time, 3 ticks 1.09x)
+        a.lookahead_ticks = 3 if a.time_mode == "lockstep" else 0
+    if not 0 <= a.lookahead_ticks <= 10:
+        p.error("--lookahead-ticks must be in 0..10")
     if a.control_rate_hz is None:
         a.control_rate_hz = 200.0 if a.time_mode == "lockstep" else 100.0
     if a.control_rate_hz not in (50.0, 100.0, 200.0, 250.0, 500.0, 1000.0):
@@ -141,8 +149,7 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
             "start_grace_s": 0.5 if a.time_mode == "lockstep" else 5.0}}},
         "gait": {"gait_node": {"ros__parameters": {
             **sim_time, "autostart": True, "step_lengths_m": [float(x) for x in lengths],
-            # lockstep buffers future commands: one tick ahead takes the round trip off its critical path
-            "lookahead_ticks": 1 if a.time_mode == "lockstep" else 0,
+            "lookahead_ticks": int(a.lookahead_ticks),
             "control_rate_hz": a.control_rate_hz}}},
         "torque": {"torque_node": {"ros__parameters": dict(sim_time)}},
         "recorder": {"recorder_node": {"ros__parameters": {
@@ -195,7 +202,7 @@ def main(argv=None) -> int:
             sys.executable, "-m", "archie_sim.walk_monitor", "--ready", str(run / "logs" / "ready"),
             "--out", str(live_path), "--timeout", "60", "--wait",
             # every node's endpoints: the gait plans in its constructor and can come up last
-            "/joint_states=1", "/gait/joint_trajectory=2", "/archie/joint_command=1", "/sim/pelvis_odometry=2",
+            "/joint_states=1", "/gait/joint_trajectory=2", "/archie/joint_command=1", "/sim/pelvis_odometry=1", "/sim/status=2",
             "pub:/gait/joint_trajectory=1", "pub:/gait/support_phase=1", "pub:/gait/pelvis_reference=1",
             "pub:/archie/joint_command=1"])
         _wait_ready(run / "logs" / "ready", monitor, 90.0)
