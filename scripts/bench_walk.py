@@ -36,10 +36,12 @@ def pybullet_alone_rtf(sim_seconds: float) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=2)
+    ap.add_argument("--lookahead-ticks", type=int, default=None, help="passed to archie_walk (default: its own)")
     a = ap.parse_args()
     out = Path(tempfile.mkdtemp(prefix="archie-bench-")) / "run"
     exe = Path(sys.executable).parent / "archie_walk"
-    r = subprocess.run([str(exe), "--out", str(out), "--steps", str(a.steps), "--no-analysis"],
+    extra = [] if a.lookahead_ticks is None else ["--lookahead-ticks", str(a.lookahead_ticks)]
+    r = subprocess.run([str(exe), "--out", str(out), "--steps", str(a.steps), "--no-analysis", *extra],
                        capture_output=True, text=True)
     s = json.loads((out / "summary.json").read_text())
     alone = pybullet_alone_rtf(s["duration_s"])
@@ -47,6 +49,10 @@ def main() -> int:
     print(f"{'real-time factor, lockstep pipeline (4 processes)':<52}{s['real_time_factor']:>8.2f}")
     print(f"{'real-time factor, pybullet alone (same robot, rate)':<52}{alone:>8.2f}")
     print(f"{'pipeline / pybullet-alone':<52}{s['real_time_factor'] / alone:>8.3f}")
+    cpu = s.get("cpu_s_during_walk") or {}
+    if cpu:
+        print("CPU seconds during the walk: " + ", ".join(f"{n} {v:.1f}" for n, v in sorted(cpu.items(), key=lambda kv: -kv[1]))
+              + f"  (wall {s['wall_time_s']:.1f} s)")
     return 0
 
 

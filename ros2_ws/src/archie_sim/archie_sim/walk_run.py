@@ -101,6 +101,19 @@ class Processes:
         log.close()
         return proc.returncode
 
+    def cpu_seconds(self) -> dict[str, float]:
+        """CPU time (user + system, s) used so far by each running process (Linux /proc;
+        empty elsewhere)."""
+        out = {}
+        tick = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+        for name, (proc, _) in self.procs.items():
+            try:
+                fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+                out[name] = (int(fields[11]) + int(fields[12])) / tick  # utime, stime
+            except (OSError, IndexError, ValueError):
+                pass
+        return out
+
     def stop_all(self):
         for name in list(self.procs):
             self.stop(name)
@@ -194,6 +207,7 @@ def main(argv=None) -> int:
     live_path = run / "live.json"
     sim_code = None
     wall = 0.0
+    cpu_walk: dict[str, float] = {}
     try:
         procs.start("recorder", "recorder_node", files["recorder"])
         procs.start("torque", "torque_node", files["torque"])
@@ -207,12 +221,17 @@ def main(argv=None) -> int:
             "pub:/archie/joint_command=1"])
         _wait_ready(run / "logs" / "ready", monitor, 90.0)
         t0 = time.monotonic()
+        cpu_start = procs.cpu_seconds()
         sim = procs.start("sim", "sim_node", files["sim"])
-        try:
-            sim_code = sim.wait(a.timeout)
-        except subprocess.TimeoutExpired:
+        cpu_now = dict(cpu_start)
+        while sim.poll() is None and time.monotonic() - t0 < a.timeout:
+            cpu_now.update(procs.cpu_seconds())  # sampled: a process's last value is <= 0.25 s old
+            time.sleep(0.25)
+        sim_code = sim.poll()
+        if sim_code is None:
             print(f"[archie_walk] walk did not finish within {a.timeout} s", file=sys.stderr)
         wall = time.monotonic() - t0
+        cpu_walk = {n: round(v - cpu_start.get(n, 0.0), 2) for n, v in cpu_now.items()}
     except RuntimeError as exc:
         print(f"[archie_walk] {exc}", file=sys.stderr)
     finally:
@@ -235,6 +254,9 @@ def main(argv=None) -> int:
         print(f"[archie_walk] the run's bag cannot be analysed: {exc}; see {run / 'logs'}\n"
               f"{_log_tails(run / 'logs')}", file=sys.stderr)
         return EXIT_PIPELINE_FAILED
+    # CPU seconds per process from the simulator's start to its end (the sim's own includes
+    # its start-up): where the pipeline's time goes, beside the real-time factor
+    summary["cpu_s_during_walk"] = cpu_walk
     summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
                     "sim_exit_code": sim_code, "time_mode": a.time_mode, "step_lengths_m": list(lengths)})
     summary["live"] = json.loads(live_path.read_text()) if live_path.exists() else None

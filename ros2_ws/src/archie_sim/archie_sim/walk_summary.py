@@ -2,6 +2,7 @@
 so the two always agree) reduced to what a run is judged by."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from .analysis import analyze_bag
@@ -37,6 +38,14 @@ def _commands_line(s: dict) -> str:
             f"{st.get('dropped_commands')} dropped, {st.get('stale_commands')} stale")
 
 
+def _cpu_line(s: dict) -> list[str]:
+    cpu = s.get("cpu_s_during_walk") or {}
+    if not cpu:
+        return []
+    return ["- CPU during the walk [s]: " + ", ".join(f"{n} {v:.1f}" for n, v in sorted(cpu.items(), key=lambda kv: -kv[1]))
+            + f" (wall {s['wall_time_s']:.1f} s, {os.cpu_count()} cores)"]
+
+
 def format_summary_md(s: dict) -> str:
     """Human-readable summary (Markdown)."""
     def f(x, fmt="{:.3f}"):
@@ -48,7 +57,7 @@ def format_summary_md(s: dict) -> str:
              f"- worst ZMP margin (measured CoP to support polygon edge): {f(s['worst_zmp_margin_m'])} m; "
              f"share of the walk above {f(s['zmp_margin_bound_m'])} m: {f(s['share_margin_above_bound'], '{:.1%}')}",
              f"- real-time factor: {f(s['real_time_factor'], '{:.2f}')} (sim {f(s['duration_s'], '{:.2f}')} s in wall {f(s['wall_time_s'], '{:.2f}')} s)",
-             _commands_line(s), "",
+             _commands_line(s), *_cpu_line(s), "",
              "| joint | peak applied torque [N m] | tracking RMS [rad] | feedforward vs applied RMS [N m] |",
              "|---|---|---|---|"]
     peak = s.get("peak_torque_nm") or {}
