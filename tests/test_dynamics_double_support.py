@@ -143,3 +143,24 @@ def test_torques_continuous_across_phase_switches(model, walk):
             np.testing.assert_allclose(as_ss.foot_wrench[0], res.foot_wrench[k], atol=1e-9)
     # torques are the size of the walk's (the comparison above is not vacuous)
     assert np.abs(res.tau_nm).max() > 1.0
+
+
+def test_one_sample_split_equals_the_vectorised_split():
+    """contact.split_double_support_one (the torque node's per-tick path) gives the vectorised
+    split's results: random total wrenches (some unloaded), other-sole poses around a step."""
+    from scipy.spatial.transform import Rotation
+    from archie_dynamics.contact import split_double_support, split_double_support_one
+    rng = np.random.default_rng(11)
+    n = 400
+    total = np.column_stack([rng.normal(0, 3, n), rng.normal(0, 3, n), rng.uniform(-5, 60, n),
+                             rng.normal(0, 2, (n, 3))])
+    rot = Rotation.from_euler("z", rng.uniform(-0.4, 0.4, (n, 1))).as_matrix()
+    pos = np.column_stack([rng.uniform(-0.35, 0.35, n), rng.uniform(-0.2, 0.2, n), np.zeros(n)])
+    pos[::7, 1] = 0.0  # side by side and straight ahead (a slab with b = 0)
+    length, width = 0.16, 0.09
+    ref = split_double_support(total, rot, pos, length, width)
+    for k in range(n):
+        one = split_double_support_one(total[k], rot[k], pos[k], length, width)
+        for got, want in zip(one, ref):
+            np.testing.assert_allclose(np.asarray(got, float), want[k], rtol=0, atol=1e-12, equal_nan=True)
+    assert np.any(total[:, 2] <= 0) and np.any((ref[2] > 0) & (ref[2] < 1))

@@ -18,6 +18,8 @@ The sum of the two foot wrenches equals the total wrench to rounding.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .newton_euler import cross
@@ -124,4 +126,53 @@ def split_double_support(total_at_root: np.ndarray, other_rot_in_root: np.ndarra
     other = np.where(loaded[:, None], other, 0.0)
     cop_r[~loaded] = np.nan
     cop_o[~loaded] = np.nan
+    return root, other, alpha, cop_r, cop_o
+
+
+def _slab_one(a0: float, b: float, half: float, lo: float, hi: float) -> tuple[float, float]:
+    """_slab_interval for one sample (plain floats)."""
+    if abs(b) > 1e-12:
+        t1, t2 = (a0 - half) / b, (a0 + half) / b
+        return max(lo, min(t1, t2)), min(hi, max(t1, t2))
+    return (lo, hi) if abs(a0) <= half else (math.inf, -math.inf)
+
+
+def split_double_support_one(total_at_root, other_rot_in_root, other_origin_in_root_m,
+                             sole_length_m: float, sole_width_m: float):
+    """split_double_support for one sample in plain floats (the torque node's per-tick path;
+    the same formulas step by step, equal to rounding, tests/test_dynamics_double_support.py):
+    total (6,), other sole rotation (3,3) and origin (3,) in the root sole frame. Returns
+    (root_wrench, other_wrench, alpha, cop_root, cop_other) as in split_double_support."""
+    fx, fy, fz, nx, ny, nz = (float(v) for v in total_at_root)
+    if not fz > EPS_FORCE_N:  # unloaded: everything stays on the root, no meaningful CoP
+        nan3 = [math.nan] * 3
+        return [fx, fy, fz, nx, ny, nz], [0.0] * 6, 1.0, nan3, nan3
+    hx, hy = sole_length_m / 2, sole_width_m / 2
+    rot = [[float(v) for v in row] for row in other_rot_in_root]
+    ox, oy, oz = (float(v) for v in other_origin_in_root_m)
+    px, py = -ny / fz, nx / fz
+    dx, dy = -ox, -oy                                           # root centre (0) - other centre
+    ux, uy, vx, vy = rot[0][0], rot[1][0], rot[0][1], rot[1][1]
+    rx, ry = px - ox, py - oy                                   # ZMP from the other sole centre
+    a_u, a_v = rx * ux + ry * uy, rx * vx + ry * vy
+    dist_o = math.hypot(max(abs(a_u) - hx, 0.0), max(abs(a_v) - hy, 0.0))
+    dist_r = math.hypot(max(abs(px) - hx, 0.0), max(abs(py) - hy, 0.0))
+    both = dist_o + dist_r
+    ramp = dist_o / both if both > 1e-12 else 0.5
+    lo, hi = 0.0, 1.0
+    for a0, b, h in ((a_u, dx * ux + dy * uy, hx), (a_v, dx * vx + dy * vy, hy), (rx, dx, hx), (ry, dy, hy)):
+        lo, hi = _slab_one(a0, b, h, lo, hi)
+    alpha = min(max(ramp, lo), hi) if lo <= hi else ramp
+    beta = 1.0 - alpha
+    cop_r = [px + beta * dx, py + beta * dy, 0.0]
+    cop_o = [px - alpha * dx, py - alpha * dy, 0.0]
+    tau_z = nz - (px * fy - py * fx)
+    fr = (alpha * fx, alpha * fy, alpha * fz)
+    fo = (beta * fx, beta * fy, beta * fz)
+    root = [*fr, cop_r[1] * fr[2] - cop_r[2] * fr[1], cop_r[2] * fr[0] - cop_r[0] * fr[2],
+            cop_r[0] * fr[1] - cop_r[1] * fr[0] + alpha * tau_z]
+    r = (cop_o[0] - ox, cop_o[1] - oy, cop_o[2] - oz)
+    m = (r[1] * fo[2] - r[2] * fo[1], r[2] * fo[0] - r[0] * fo[2], r[0] * fo[1] - r[1] * fo[0] + beta * tau_z)
+    other = [sum(rot[k][i] * fo[k] for k in range(3)) for i in range(3)] + \
+            [sum(rot[k][i] * m[k] for k in range(3)) for i in range(3)]
     return root, other, alpha, cop_r, cop_o

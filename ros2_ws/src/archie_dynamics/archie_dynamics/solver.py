@@ -15,7 +15,7 @@ from archie_description.model import ArchieModel
 
 from . import admissibility as adm
 from .chain import STANCES, build_chain
-from .contact import split_double_support, wrench_to_parent, zmp_on_ground
+from .contact import split_double_support, split_double_support_one, wrench_to_parent, zmp_on_ground
 from .newton_euler import backward, forward, ground_wrench_on_stance_sole
 from .recursion_scalar import ScalarChain, frame_arrays
 
@@ -155,7 +155,11 @@ class InverseDynamics:
         share = np.ones(len(idx))
         if np.any(double):
             ds = np.nonzero(double)[0]
-            r_w, o_w, alpha, _, _ = split_double_support(total[ds], other_rot[ds], other_pos[ds], *self.sole)
+            if scalar:  # one sample: the plain-float split (same formulas, no numpy overhead)
+                _, o1, a1, _, _ = split_double_support_one(total[0], other_rot[0], other_pos[0], *self.sole)
+                o_w, alpha = np.array([o1]), np.array([a1])
+            else:
+                _, o_w, alpha, _, _ = split_double_support(total[ds], other_rot[ds], other_pos[ds], *self.sole)
             other_w = other_w.copy()
             other_w[ds] = o_w
             share[ds] = alpha
