@@ -11,3 +11,10 @@ def model():
     """The Archie model from the packaged parameter file (one load for the whole suite)."""
     from archie_description import load_model
     return load_model()
+
+
+@pytest.fixture(scope="session")
+def ref(model):
+    """Pinocchio reference dynamics on the generated URDF (shared by the dynamics tests)."""
+    from archie_dynamics.pinocchio_reference import PinocchioReference
+    return PinocchioReference(model)

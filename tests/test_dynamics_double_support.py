@@ -3,17 +3,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from archie_dynamics.admissibility import rectangle_margin
-from archie_dynamics.pinocchio_reference import PinocchioReference
 from archie_dynamics.solver import InverseDynamics
 from archie_dynamics.synthetic import sample_motion, shift_and_step
 
 pytestmark = pytest.mark.timeout(120)
 LEG = {"left": 0, "right": 1}
-
-
-@pytest.fixture(scope="module")
-def ref(model):
-    return PinocchioReference(model)
 
 
 @pytest.fixture(scope="module")

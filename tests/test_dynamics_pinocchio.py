@@ -1,7 +1,6 @@
 """archie_dynamics core against Pinocchio on the URDF (single support, static)."""
 import numpy as np
 import pytest
-from archie_dynamics.pinocchio_reference import PinocchioReference
 from archie_dynamics.solver import InverseDynamics
 
 pytestmark = pytest.mark.timeout(120)
@@ -11,11 +10,6 @@ N_RANDOM = 1000
 @pytest.fixture(scope="module")
 def dyn(model):
     return InverseDynamics(model)
-
-
-@pytest.fixture(scope="module")
-def ref(model):
-    return PinocchioReference(model)
 
 
 def random_motion(model, n, seed):
