@@ -70,3 +70,48 @@ def test_reorder_joints_validates():
         reorder_joints(["a", "b"], [1.0, float("nan")], ["a", "b"])
     with pytest.raises(ValueError, match="duplicate"):
         reorder_joints(["a", "a"], [1.0, 1.0], ["a", "b"])
+
+
+_EXIT_NODE = """
+import sys, time
+from rclpy.node import Node
+from archie_description.ros_common import make_executor, spin_node
+
+class Ender(Node):
+    def __init__(self):
+        super().__init__("ender")
+        self.calls = 0
+        self.executor_kind = type(make_executor()).__name__
+        self.create_timer(0.01, self.tick)
+
+    def tick(self):
+        self.calls += 1
+        if self.calls == 3:
+            self.exit_code = 7
+        elif self.calls == 4:
+            raise RuntimeError("callback ran after exit_code was set")
+
+    def on_shutdown(self):
+        print(f"calls={self.calls} executor={self.executor_kind}", flush=True)
+
+sys.exit(spin_node(Ender))
+"""
+
+
+@pytest.mark.parametrize("executor", ["", "events", "single"])
+def test_spin_node_ends_with_the_exit_code_a_callback_sets(executor):
+    """A node ends its process by setting exit_code (the EventsExecutor swallows exceptions
+    raised in callbacks, so SystemExit there would not end it)."""
+    env = ros_env()
+    env["ARCHIE_EXECUTOR"] = executor
+    r = subprocess.run([sys.executable, "-c", _EXIT_NODE], env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 7, r.stderr
+    kind = "SingleThreadedExecutor" if executor == "single" else "EventsExecutor"
+    assert f"calls=3 executor={kind}" in r.stdout, r.stdout + r.stderr
+
+
+def test_an_unknown_executor_choice_is_refused():
+    env = ros_env()
+    env["ARCHIE_EXECUTOR"] = "multi"
+    r = subprocess.run([sys.executable, "-c", _EXIT_NODE], env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "ARCHIE_EXECUTOR='multi'" in r.stderr, r.stderr

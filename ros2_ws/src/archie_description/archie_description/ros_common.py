@@ -2,7 +2,8 @@
 
 - `declare_from_spec`: declare parameters with descriptions and defaults, typed like the defaults.
 - `reorder_joints`: validate a (names, values) pair against the model joint order.
-- `spin_node`: init, spin, clean shutdown on SIGINT/SIGTERM.
+- `spin_node`, `make_executor`: init, spin (rclpy's EventsExecutor where available), clean
+  shutdown on SIGINT/SIGTERM or when the node sets `exit_code`.
 - `stream_qos`, `clock_qos`, `latched_qos`: the QoS of docs/interfaces.md, defined once.
 - `lean_publisher`, `lean_subscription`, `MatchWatch`: per-tick endpoints without rclpy's
   default QoS-event handlers (each adds a waitable that every executor wait rebuilds: a large
@@ -54,29 +55,9 @@ def lean_subscription(node, msg_type, topic: str, callback, qos, raw: bool = Fal
                                     event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
 
 
-def polled_callback_group():
-    """A callback group whose entities the executor never waits on or runs: the node takes
-    their messages itself (`take_all`), e.g. from a timer. For a high-rate consumer that need
-    not react to each message (the recorder), this replaces one executor wait per message with
-    one per poll."""
-    from rclpy.callback_groups import CallbackGroup
-
-    class PolledCallbackGroup(CallbackGroup):
-        def can_execute(self, entity) -> bool:
-            return False
-
-        def beginning_execution(self, entity) -> bool:
-            return False
-
-        def ending_execution(self, entity) -> None:
-            pass
-
-    return PolledCallbackGroup()
-
-
 def take_all(subscription, limit: int = 1000) -> list:
     """Every message waiting in `subscription` (at most `limit`), oldest first; raw bytes for a
-    raw subscription."""
+    raw subscription. For use while no executor spins the node (the recorder's drain at exit)."""
     out = []
     with subscription.handle:
         for _ in range(limit):
@@ -209,10 +190,35 @@ def _raise_keyboard_interrupt(*_):
     raise KeyboardInterrupt
 
 
-def spin_node(factory: Callable[[], Any], args=None) -> int:
-    """Create the node with `factory`, spin until SIGINT/SIGTERM, shut down cleanly.
+def make_executor(context=None):
+    """The executor of every Archie node process: rclpy's EventsExecutor (C++ event queue, no
+    wait set rebuilt per callback: about 20 % less CPU per node in the lockstep walk,
+    scripts/bench_walk.py) where this rclpy has it, else the SingleThreadedExecutor.
+    ARCHIE_EXECUTOR=single forces the latter (for comparison); ARCHIE_EXECUTOR=events insists
+    on the former. Both run callbacks one at a time, in arrival order per subscription."""
+    import os
+    from rclpy.executors import SingleThreadedExecutor
+    choice = os.environ.get("ARCHIE_EXECUTOR", "")
+    if choice not in ("", "events", "single"):
+        raise ValueError(f"ARCHIE_EXECUTOR={choice!r}: expected 'events' or 'single'")
+    if choice != "single":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            if choice == "events":
+                raise ValueError("ARCHIE_EXECUTOR=events: this rclpy has no rclpy.experimental.EventsExecutor") from None
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
-    The node may define `on_shutdown()` (called before destroy, e.g. to close a bag).
+
+def spin_node(factory: Callable[[], Any], args=None) -> int:
+    """Create the node with `factory`, spin until SIGINT/SIGTERM or until the node sets its
+    `exit_code` attribute (the process's exit status), shut down cleanly.
+
+    A node ends the run by setting `exit_code`, not by raising from a callback: the
+    EventsExecutor logs an exception raised in a callback and goes on. The node may define
+    `on_shutdown()` (called before destroy, e.g. to close a bag).
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -222,14 +228,20 @@ def spin_node(factory: Callable[[], Any], args=None) -> int:
     code = 0
     try:
         try:
+            executor = make_executor()
             node = factory()
         except ValueError as exc:  # a parameter of the wrong type or out of range
             print(f"refusing to start: {exc}", file=sys.stderr)
             raise SystemExit(2) from None
-        rclpy.spin(node)
+        executor.add_node(node)
+        # spin_once with a timeout, not spin(): Python signal handlers (SIGTERM, the
+        # recorder's SIGINT) run between two calls, and exit_code is checked there.
+        while rclpy.ok() and getattr(node, "exit_code", None) is None:
+            executor.spin_once(timeout_sec=0.1)
+        code = int(getattr(node, "exit_code", None) or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except SystemExit as exc:  # a node may end the run with sys.exit(code)
+    except SystemExit as exc:  # a constructor refusing to start
         code = int(exc.code or 0)
     finally:
         if node is not None:

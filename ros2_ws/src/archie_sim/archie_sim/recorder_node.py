@@ -1,9 +1,8 @@
 """recorder_node: writes the suite's topics to a rosbag2 bag (rosbags, mcap or sqlite3).
 
 Raw subscriptions (CDR bytes, nothing re-serialised) with the QoS of docs/interfaces.md and
-keep-all reader history, polled every `poll_period_s`; each message is stamped with the time
-it was taken on the node's ROS clock (sim time under use_sim_time), as `ros2 bag record`
-stamps its receive time. SIGINT/SIGTERM or the end of the
+keep-all reader history; each message is stamped with its receive time on the node's ROS clock
+(sim time under use_sim_time), as `ros2 bag record` stamps it. SIGINT/SIGTERM or the end of the
 run drains the pending messages and closes the bag complete (metadata.yaml written).
 """
 from __future__ import annotations
@@ -24,8 +23,6 @@ PARAMS = [
     ("output_dir", "", "bag directory to create (must not exist); empty = ./archie_bag_<date>_<time>"),
     ("storage", "mcap", "storage plugin: mcap or sqlite3"),
     ("drain_timeout_s", 2.0, "at shutdown, wall seconds to keep taking pending messages (0..30)"),
-    ("poll_period_s", 0.005, "wall seconds between two takes of every topic's queued messages (0.001..0.1); "
-                             "a message's receive time is when it was taken"),
 ]
 
 
@@ -71,11 +68,9 @@ def offered_profiles(node, topic: str):
 
 
 def _make_node():
-    from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
 
-    from archie_description.ros_common import (MatchWatch, declare_from_spec, lean_subscription,
-                                               polled_callback_group, take_all)
+    from archie_description.ros_common import MatchWatch, declare_from_spec, lean_subscription, take_all
 
     class RecorderNode(Node):
         def __init__(self):
@@ -89,8 +84,6 @@ def _make_node():
                     raise ValueError(f"parameter storage: {p['storage']!r}, expected one of {sorted(STORAGES)}")
                 if not 0.0 <= float(p["drain_timeout_s"]) <= 30.0:
                     raise ValueError(f"parameter drain_timeout_s: {p['drain_timeout_s']} outside 0..30")
-                if not 0.001 <= float(p["poll_period_s"]) <= 0.1:
-                    raise ValueError(f"parameter poll_period_s: {p['poll_period_s']} outside 0.001..0.1")
                 classes = {t: message_class(m) for t, m in topics.items()}
                 path = p["output_dir"] or datetime.now().strftime("archie_bag_%Y%m%d_%H%M%S")
                 self.recorder = Recorder(Path(path), topics, p["storage"],
@@ -101,29 +94,25 @@ def _make_node():
             self.drain_timeout_s = float(p["drain_timeout_s"])
             self.bag_path = Path(path)
             self._closed = False
-            # The subscriptions are polled, not executed: a steady timer takes every topic's
-            # queued messages (keep-all readers, nothing is overwritten while waiting). One
-            # executor wait per poll instead of one per message keeps the recorder's CPU low
-            # with ~20 streams at 200 Hz.
-            polled = polled_callback_group()
-            self._subs = {topic: lean_subscription(self, cls, topic, lambda _: None,
-                                                   rclpy_qos(topic_qos(topic), keep_all=True), raw=True,
-                                                   callback_group=polled)
+            clock = self.get_clock()
+
+            def recorder_for(topic):
+                return lambda data: self.recorder.on_message(topic, clock.now().nanoseconds, data)
+
+            self._subs = {topic: lean_subscription(self, cls, topic, recorder_for(topic),
+                                                   rclpy_qos(topic_qos(topic), keep_all=True), raw=True)
                           for topic, cls in classes.items()}
-            self.create_timer(float(p["poll_period_s"]), self._take_all, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.match_watch = MatchWatch(self, self._subs.values())
-            # SIGINT/SIGTERM only set a flag; a steady-clock timer (fires without /clock too)
-            # ends the spin between two callbacks, so the rclpy context stays valid for the
-            # drain in on_shutdown and no write is interrupted half way.
-            self._stop_requested = False
+            # SIGINT/SIGTERM set exit_code: spin_node stops between two callbacks, so the rclpy
+            # context stays valid for the drain in on_shutdown and no write is interrupted.
+            self.exit_code = None
             signal.signal(signal.SIGINT, self._request_stop)
             signal.signal(signal.SIGTERM, self._request_stop)
-            self.create_timer(0.05, self._check_stop, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.get_logger().info(f"recording {len(topics)} topics to {self.bag_path} ({p['storage']})")
 
         def _take_all(self) -> int:
-            """Record every queued message of every topic, each with its take time; returns
-            how many."""
+            """Record every message still queued (after the executor stopped), each with its
+            take time; returns how many."""
             clock, n = self.get_clock(), 0
             for topic, sub in self._subs.items():
                 for data in take_all(sub):
@@ -132,11 +121,7 @@ def _make_node():
             return n
 
         def _request_stop(self, *_):
-            self._stop_requested = True
-
-        def _check_stop(self):
-            if self._stop_requested and not self._closed:
-                raise KeyboardInterrupt
+            self.exit_code = 0
 
         def _drain(self):
             """Take what DDS still delivers after the stop, until 3 quiet polls or the timeout."""

@@ -163,7 +163,7 @@ def _make_node():
 
         def _check_done(self):
             if self._done.is_set() and (self.exit_when_done or self.error):
-                raise SystemExit(1 if self.error else 0)
+                self.exit_code = 1 if self.error else 0  # spin_node stops
 
         def on_shutdown(self):
             self._stop.set()

@@ -284,7 +284,8 @@ class SimNode(Node):
         self.pub_status.publish(msgs.status_msg(msgs.stamp(self.core.time_ns), level, message, values))
 
     def _finish(self, code: int, message: str) -> None:
-        """Final /sim/status, wait until subscribers acknowledged, then end the process with `code`."""
+        """Final /sim/status, wait until subscribers acknowledged, then end the process with
+        `code` (spin_node stops at `exit_code`)."""
         self.finished = True
         log = self.get_logger().info if code == EXIT_OK else self.get_logger().error
         log(f"{message} (exit {code}); real-time factor {self.real_time_factor():.3g}, missed {self.missed}, "
@@ -297,7 +298,7 @@ class SimNode(Node):
                 pub.wait_for_all_acked(rclpy.duration.Duration(seconds=left))
             except Exception:  # noqa: BLE001 - best effort before exit
                 pass
-        raise SystemExit(code)
+        self.exit_code = code
 
     def on_shutdown(self) -> None:
         if not self.finished and rclpy.ok():

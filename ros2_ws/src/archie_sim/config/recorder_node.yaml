@@ -26,5 +26,4 @@ recorder_node:
     output_dir: ""
     storage: mcap
     drain_timeout_s: 2.0
-    poll_period_s: 0.005
     use_sim_time: true
