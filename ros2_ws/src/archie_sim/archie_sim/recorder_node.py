@@ -97,7 +97,11 @@ def _make_node():
             clock = self.get_clock()
 
             def recorder_for(topic):
-                return lambda data: self.recorder.on_message(topic, clock.now().nanoseconds, data)
+                def record(data):  # this message, then whatever else is queued (one wake-up per burst)
+                    self.recorder.on_message(topic, clock.now().nanoseconds, data)
+                    for more in take_all(self._subs[topic]):
+                        self.recorder.on_message(topic, clock.now().nanoseconds, more)
+                return record
 
             self._subs = {topic: lean_subscription(self, cls, topic, recorder_for(topic),
                                                    rclpy_qos(topic_qos(topic), keep_all=True), raw=True)
