@@ -2,15 +2,17 @@
 """Benchmark (issue 5): real-time factor of the lockstep walk with all nodes as processes,
 against pybullet alone stepping the same robot at the same physics rate, in one run.
 
-    python scripts/bench_walk.py [--steps 2]
+    python scripts/bench_walk.py [--steps 2] [--executors events single]
 
-Prints both real-time factors and their ratio (pipeline cost on top of the physics).
+Prints both real-time factors and their ratio (pipeline cost on top of the physics), and the CPU
+seconds per node; with several --executors one walk each, side by side.
 """
 from __future__ import annotations
 
 import argparse
 import importlib.util
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -33,26 +35,40 @@ def pybullet_alone_rtf(sim_seconds: float) -> float:
     return sim_seconds / bench_sim.bench_pybullet_alone(model, cfg, torques, pelvis)
 
 
+def run_walk(steps: int, lookahead_ticks: int | None, executor: str) -> tuple[int, dict]:
+    """One `archie_walk --no-analysis` with ARCHIE_EXECUTOR=executor ('' = the default);
+    returns its exit code and summary.json."""
+    out = Path(tempfile.mkdtemp(prefix="archie-bench-")) / "run"
+    exe = Path(sys.executable).parent / "archie_walk"
+    extra = [] if lookahead_ticks is None else ["--lookahead-ticks", str(lookahead_ticks)]
+    env = dict(os.environ, ARCHIE_EXECUTOR=executor)
+    r = subprocess.run([str(exe), "--out", str(out), "--steps", str(steps), "--no-analysis", *extra],
+                       capture_output=True, text=True, env=env)
+    summary = out / "summary.json"
+    if not summary.exists():
+        raise SystemExit(f"archie_walk wrote no summary (exit {r.returncode}):\n{r.stderr[-2000:]}")
+    return r.returncode, json.loads(summary.read_text())
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=2)
     ap.add_argument("--lookahead-ticks", type=int, default=None, help="passed to archie_walk (default: its own)")
+    ap.add_argument("--executors", nargs="+", default=[""], choices=["", "events", "single"],
+                    help="ARCHIE_EXECUTOR of each walk, one walk each, side by side ('' = default); "
+                         "e.g. --executors events single")
     a = ap.parse_args()
-    out = Path(tempfile.mkdtemp(prefix="archie-bench-")) / "run"
-    exe = Path(sys.executable).parent / "archie_walk"
-    extra = [] if a.lookahead_ticks is None else ["--lookahead-ticks", str(a.lookahead_ticks)]
-    r = subprocess.run([str(exe), "--out", str(out), "--steps", str(a.steps), "--no-analysis", *extra],
-                       capture_output=True, text=True)
-    s = json.loads((out / "summary.json").read_text())
-    alone = pybullet_alone_rtf(s["duration_s"])
-    print(f"walk: {a.steps} steps, exit {r.returncode}, sim {s['duration_s']:.2f} s, wall {s['wall_time_s']:.2f} s")
-    print(f"{'real-time factor, lockstep pipeline (4 processes)':<52}{s['real_time_factor']:>8.2f}")
+    walks = [(ex or "default", *run_walk(a.steps, a.lookahead_ticks, ex)) for ex in a.executors]
+    alone = pybullet_alone_rtf(walks[0][2]["duration_s"])
     print(f"{'real-time factor, pybullet alone (same robot, rate)':<52}{alone:>8.2f}")
-    print(f"{'pipeline / pybullet-alone':<52}{s['real_time_factor'] / alone:>8.3f}")
-    cpu = s.get("cpu_s_during_walk") or {}
-    if cpu:
-        print("CPU seconds during the walk: " + ", ".join(f"{n} {v:.1f}" for n, v in sorted(cpu.items(), key=lambda kv: -kv[1]))
-              + f"  (wall {s['wall_time_s']:.1f} s)")
+    for name, code, s in walks:
+        print(f"walk [{name} executor]: {a.steps} steps, exit {code}, sim {s['duration_s']:.2f} s, wall {s['wall_time_s']:.2f} s")
+        print(f"{'  real-time factor, lockstep pipeline (4 processes)':<52}{s['real_time_factor']:>8.2f}")
+        print(f"{'  pipeline / pybullet-alone':<52}{s['real_time_factor'] / alone:>8.3f}")
+        cpu = s.get("cpu_s_during_walk") or {}
+        if cpu:
+            print("  CPU seconds during the walk: " + ", ".join(f"{n} {v:.1f}" for n, v in sorted(cpu.items(), key=lambda kv: -kv[1]))
+                  + f"  (total {sum(cpu.values()):.1f})")
     return 0
 
 
