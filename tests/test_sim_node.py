@@ -294,3 +294,43 @@ def test_robot_description_reaches_a_late_subscriber_and_bad_params_refuse_start
     with NodeProcess("sim_node", sim_args(lateral_friction=-0.5), env=ros_env()) as bad:
         assert bad.proc.wait(timeout=30) == 2
         assert "lateral_friction" in bad.log()
+
+
+@pytest.mark.timeout(120)
+def test_start_waits_for_subscribers_of_every_measurement_topic():
+    """start_subscribers=1: no tick before every measurement topic has a matched subscriber (the
+    recorder in a walk), so tick 0 reaches it; the run then goes from tick 0 as usual."""
+    from geometry_msgs.msg import PointStamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    domain = next_domain_id()
+    cmd = Commander(domain)  # subscribes /clock, /joint_states, /sim/status only
+    listener_ctx = None
+    try:
+        with NodeProcess("sim_node", sim_args(duration_s=0.2, start_grace_s=0.1, start_wait_s=60.0,
+                                              start_subscribers=1), env=ros_env(domain)) as sim:
+            time.sleep(4.0)
+            with cmd.lock:
+                assert cmd.clock_ns == [], "started before the wrench/zmp/odometry topics had subscribers"
+            assert sim.proc.poll() is None
+            listener_ctx = rclpy.Context()
+            rclpy.init(context=listener_ctx, domain_id=domain)
+            listener = rclpy.create_node("sim_test_listener", context=listener_ctx)
+            got = {}
+            topics = [(WrenchStamped, f"/sim/{side}_{kind}_wrench") for side in ("left", "right")
+                      for kind in ("foot", "ankle")] + [(PointStamped, "/sim/zmp"), (Odometry, "/sim/pelvis_odometry")]
+            for msg_type, topic in topics:
+                listener.create_subscription(msg_type, topic, lambda m, t=topic: got.setdefault(t, m), STREAM)
+            ex = SingleThreadedExecutor(context=listener_ctx)
+            ex.add_node(listener)
+            deadline = time.monotonic() + 60
+            while sim.proc.poll() is None and time.monotonic() < deadline:
+                ex.spin_once(timeout_sec=0.1)
+            assert sim.proc.returncode == 0, sim.log()[-3000:]
+            wait_for(lambda: cmd.final_status() is not None, 5.0, "final /sim/status")
+            with cmd.lock:
+                assert cmd.clock_ns[0] == 0 and ns(cmd.joint_states[0].header.stamp) == 0
+            assert "starting anyway" not in sim.log()
+    finally:
+        cmd.close()
+        if listener_ctx is not None:
+            rclpy.shutdown(context=listener_ctx)

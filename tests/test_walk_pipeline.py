@@ -50,6 +50,7 @@ def test_paper_walk_succeeds(paper_walk):
     assert code == 0, log[-4000:]
     assert s["success"] and not s["fell"]
     assert s["distance_walked_m"] >= 0.55
+    assert s["bag_missing_messages"] == {}  # every stepped tick is in the bag
     status = s["live"]["status"]  # lockstep: every tick gets its own command, none dropped or late
     assert int(status["commands_applied"]) == int(status["ticks"])
     assert int(status["dropped_commands"]) == 0 and int(status["stale_commands"]) == 0

@@ -53,6 +53,10 @@ SUITE_TOPICS: dict[str, str] = {
 
 _LATCHED = {"/robot_description", "/gait/walk_state"}
 
+# The simulator's measurement topics: one message per control tick, ticks 0..n.
+SIM_PER_TICK_TOPICS = ("/joint_states", "/sim/left_foot_wrench", "/sim/right_foot_wrench",
+                       "/sim/left_ankle_wrench", "/sim/right_ankle_wrench", "/sim/zmp", "/sim/pelvis_odometry")
+
 
 def topic_qos(topic: str) -> TopicQos:
     """QoS of `topic` per interfaces.md (streams: reliable, volatile, keep_last 100)."""

@@ -52,6 +52,8 @@ NODE_SPEC = [
     ("start_wait_s", 10.0, "wait up to this long (wall s) for a /clock subscriber (and, in lockstep, a "
                            "command publisher) before tick 0"),
     ("start_grace_s", 0.5, "then wait this long (wall s) more for the other subscribers' discovery"),
+    ("start_subscribers", 0, "before tick 0 also wait (up to start_wait_s) until every measurement topic has "
+                             "this many matched subscribers (1 = a recorder: no tick missing from its bag)"),
     ("realtime_max_catchup_ticks", 10, "realtime: at most this many overdue ticks run back to back"),
 ]
 
@@ -127,13 +129,22 @@ class SimNode(Node):
         v = p["realtime_max_catchup_ticks"]
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             errs.append(f"parameter realtime_max_catchup_ticks={v!r}: must be an integer >= 1")
+        v = p["start_subscribers"]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            errs.append(f"parameter start_subscribers={v!r}: must be an integer >= 0")
         return errs
 
     # --- start ---------------------------------------------------------------------------------
+    def _measurement_publishers(self) -> list:
+        return [self.pub_js, *self.pub_wrench.values(), self.pub_zmp, self.pub_odom, self.pub_status]
+
     def _start_condition(self) -> bool:
         if self.count_subscribers("/clock") < 1:
             return False
-        return not self.lockstep or self.count_publishers("/archie/joint_command") >= 1
+        if self.lockstep and self.count_publishers("/archie/joint_command") < 1:
+            return False
+        need = self.p["start_subscribers"]  # matched, not just discovered: tick 0 reaches them
+        return all(pub.get_subscription_count() >= need for pub in self._measurement_publishers())
 
     def on_wait_timer(self) -> None:
         now = time.monotonic()
@@ -144,8 +155,11 @@ class SimNode(Node):
                 if self._start_condition():
                     self.t_ready = now
                 elif now - self.t_created > self.p["start_wait_s"]:
-                    self.get_logger().warning(f"start: no /clock subscriber or command publisher after "
-                                              f"{self.p['start_wait_s']} s; starting anyway")
+                    short = [pub.topic_name for pub in self._measurement_publishers()
+                             if pub.get_subscription_count() < self.p["start_subscribers"]]
+                    self.get_logger().warning(f"start: after {self.p['start_wait_s']} s still no /clock subscriber, "
+                                              f"command publisher or {self.p['start_subscribers']} subscriber(s) "
+                                              f"of {short}; starting anyway")
                     self.t_ready = now - self.p["start_grace_s"]
             if self.t_ready is not None and now - self.t_ready >= self.p["start_grace_s"]:
                 self._start(now)

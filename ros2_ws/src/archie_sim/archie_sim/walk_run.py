@@ -10,7 +10,8 @@ closes the bag, analyses it and writes a run folder:
     runs/<stamp>/summary.md
 
 Exit status 0 only if the robot walked forward at least `--min-distance` (default: the
-planned distance minus 5 cm, i.e. 0.55 m for the paper's 0.60 m walk) and did not fall.
+planned distance minus 5 cm, i.e. 0.55 m for the paper's 0.60 m walk), did not fall, and the
+bag holds every tick the simulator stepped (its per-tick topics: ticks + 1 messages each).
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ from pathlib import Path
 
 import yaml
 
-from .walk_summary import format_summary_md, run_summary
+from .walk_summary import format_summary_md, missing_sim_messages, run_summary
 
 EXIT_OK, EXIT_WALK_FAILED, EXIT_BAD_OPTIONS, EXIT_PIPELINE_FAILED = 0, 1, 2, 3
 
@@ -159,7 +160,10 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
             "control_rate_hz": a.control_rate_hz,
             # realtime does not wait for commands: give DDS discovery of the new participant
             # (about 2.5 s seen here) time before tick 0, or the first seconds run on held commands
-            "start_grace_s": 0.5 if a.time_mode == "lockstep" else 5.0}}},
+            "start_grace_s": 0.5 if a.time_mode == "lockstep" else 5.0,
+            # the recorder must have matched every measurement topic before tick 0 (a loaded
+            # machine took longer than start_grace_s: the bag missed the first 2.3 s)
+            "start_subscribers": 1, "start_wait_s": 60.0}}},
         "gait": {"gait_node": {"ros__parameters": {
             **sim_time, "autostart": True, "step_lengths_m": [float(x) for x in lengths],
             "lookahead_ticks": int(a.lookahead_ticks),
@@ -260,8 +264,13 @@ def main(argv=None) -> int:
     summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
                     "sim_exit_code": sim_code, "time_mode": a.time_mode, "step_lengths_m": list(lengths)})
     summary["live"] = json.loads(live_path.read_text()) if live_path.exists() else None
+    # The bag must hold every tick the simulator stepped (no data silently lost).
+    ticks = ((summary["live"] or {}).get("status") or {}).get("ticks")
+    summary["bag_missing_messages"] = (None if ticks in (None, "") else
+                                       missing_sim_messages(summary.get("message_counts") or {}, int(ticks)))
     # Unknown (no /sim/status in the bag) counts as a fall: success must be shown, not assumed.
-    ok = summary["fell"] is False and (summary["distance_walked_m"] or 0.0) >= min_distance and sim_code == 0
+    ok = (summary["fell"] is False and (summary["distance_walked_m"] or 0.0) >= min_distance and sim_code == 0
+          and summary["bag_missing_messages"] == {})
     summary["success"] = bool(ok)
     (run / "summary.json").write_text(json.dumps(summary, indent=2))
     (run / "summary.md").write_text(format_summary_md(summary))

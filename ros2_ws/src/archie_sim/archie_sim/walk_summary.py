@@ -27,6 +27,23 @@ def run_summary(bag_dir: Path, analysis_dir: Path, analysis: bool, wall_time_s: 
     return summary
 
 
+def missing_sim_messages(message_counts: dict[str, int], ticks: int) -> dict[str, int]:
+    """{topic: messages missing} of the simulator's per-tick topics in a bag of a run that
+    stepped `ticks` ticks (the simulator publishes ticks 0..ticks: ticks + 1 of each)."""
+    from .bag_topics import SIM_PER_TICK_TOPICS
+    expected = int(ticks) + 1
+    return {t: expected - message_counts.get(t, 0) for t in SIM_PER_TICK_TOPICS
+            if message_counts.get(t, 0) != expected}
+
+
+def _bag_line(s: dict) -> str:
+    if s.get("bag_missing_messages") is None:
+        return "- bag: completeness unknown (no live tick count)"
+    if not s["bag_missing_messages"]:
+        return f"- bag: complete ({sum((s.get('message_counts') or {}).values())} messages)"
+    return "- bag: **INCOMPLETE**, missing " + ", ".join(f"{t}: {n}" for t, n in s["bag_missing_messages"].items())
+
+
 def _commands_line(s: dict) -> str:
     """How the simulator got its commands (from the live /sim/status)."""
     st = (s.get("live") or {}).get("status") or {}
@@ -57,7 +74,7 @@ def format_summary_md(s: dict) -> str:
              f"- worst ZMP margin (measured CoP to support polygon edge): {f(s['worst_zmp_margin_m'])} m; "
              f"share of the walk above {f(s['zmp_margin_bound_m'])} m: {f(s['share_margin_above_bound'], '{:.1%}')}",
              f"- real-time factor: {f(s['real_time_factor'], '{:.2f}')} (sim {f(s['duration_s'], '{:.2f}')} s in wall {f(s['wall_time_s'], '{:.2f}')} s)",
-             _commands_line(s), *_cpu_line(s), "",
+             _commands_line(s), _bag_line(s), *_cpu_line(s), "",
              "| joint | peak applied torque [N m] | tracking RMS [rad] | feedforward vs applied RMS [N m] |",
              "|---|---|---|---|"]
     peak = s.get("peak_torque_nm") or {}

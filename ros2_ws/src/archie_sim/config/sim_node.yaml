@@ -53,5 +53,7 @@ sim_node:
     start_wait_s: 10.0
     # then wait this long (wall s) more for the other subscribers' discovery
     start_grace_s: 0.5
+    # before tick 0 also wait until every measurement topic has this many matched subscribers (1 = a recorder)
+    start_subscribers: 0
     # realtime: at most this many overdue ticks run back to back
     realtime_max_catchup_ticks: 10
