@@ -101,6 +101,7 @@ def bench_node(model, ticks: int, rate_hz: float) -> None:
         client = ReferenceClient(domain, "dynamics_bench_client")
         try:
             wait_for(client.matched, 30.0, "torque_node's topics to match")
+            client.wait_answering(model, 30.0)
             period = 1.0 / rate_hz
             next_time = time.perf_counter()
             for k in range(ticks):

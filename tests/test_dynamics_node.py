@@ -15,7 +15,7 @@ DT_NS = 5_000_000
 
 
 @pytest.fixture
-def running(monkeypatch):
+def running(monkeypatch, model):
     """(torque_node process, client) on a fresh domain; both stopped in teardown."""
     from archie_dynamics.reference_client import ReferenceClient
     domain = next_domain_id()
@@ -25,6 +25,7 @@ def running(monkeypatch):
     try:
         client = ReferenceClient(domain)
         wait_for(client.matched, 30.0, "torque_node's topics to match")
+        client.wait_answering(model, 30.0)  # the node has matched our writers too
         yield node, client
     finally:
         if client is not None:

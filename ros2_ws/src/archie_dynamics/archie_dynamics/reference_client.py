@@ -111,6 +111,29 @@ class ReferenceClient:
         self.pub_pelvis.publish(self.pelvis_msg(stamp_ns, pelvis_pose))
         return time.perf_counter()
 
+    def wait_answering(self, model, timeout_s: float = 30.0, stamp_ns: int = 0) -> None:
+        """Publish a standing tick at `stamp_ns` (re-sent every 0.5 s) until its answer arrives on
+        every output, then forget the answers. Matched on this side does not mean the node has
+        matched this client's writers yet: a tick published in between is lost (volatile QoS).
+        TimeoutError after `timeout_s`."""
+        names = list(model.joint_names)
+        q, z = model.nominal_joint_positions_rad(), np.zeros(len(names))
+        pose = np.eye(4)
+        pose[2, 3] = model.nominal_pelvis_height_m
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.publish_tick(stamp_ns, names, q, z, z, "double_support", pose)
+            resend = time.monotonic() + 0.5
+            while time.monotonic() < min(resend, deadline):
+                with self.lock:
+                    if all(stamp_ns in got for got in self.received.values()):
+                        for topic in self.received:
+                            self.received[topic].clear()
+                            self.arrivals[topic] = 0
+                        return
+                time.sleep(0.02)
+        raise TimeoutError(f"torque_node did not answer a standing tick within {timeout_s} s")
+
     def close(self):
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
