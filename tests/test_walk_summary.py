@@ -1,8 +1,8 @@
 """The walk's verdict on its bag (ROS-free): a bag missing simulator ticks fails the run."""
 from __future__ import annotations
 
-from archie_sim.bag_topics import SIM_PER_TICK_TOPICS
-from archie_sim.walk_summary import format_summary_md, missing_sim_messages
+from archie_sim.bag_topics import COMMAND_PER_TICK_TOPICS, SIM_PER_TICK_TOPICS
+from archie_sim.walk_summary import format_summary_md, missing_messages
 
 BASE = {"success": False, "distance_walked_m": 0.6, "min_distance_m": 0.55, "planned_distance_m": 0.6,
         "fell": False, "worst_zmp_margin_m": 0.04, "zmp_margin_bound_m": 0.02, "share_margin_above_bound": 1.0,
@@ -10,8 +10,9 @@ BASE = {"success": False, "distance_walked_m": 0.6, "min_distance_m": 0.55, "pla
 
 
 def test_a_complete_bag_misses_nothing():
-    counts = {t: 1981 for t in SIM_PER_TICK_TOPICS} | {"/clock": 1990, "/sim/status": 10}
-    assert missing_sim_messages(counts, 1980) == {}
+    counts = ({t: 1981 for t in SIM_PER_TICK_TOPICS} | {t: 1984 for t in COMMAND_PER_TICK_TOPICS}
+              | {"/clock": 1990, "/sim/status": 10})
+    assert missing_messages(counts, 1980, lockstep=True) == {}
     s = BASE | {"message_counts": counts, "bag_missing_messages": {}}
     assert f"- bag: complete ({sum(counts.values())} messages)" in format_summary_md(s)
 
@@ -20,7 +21,7 @@ def test_missing_and_absent_topics_are_named_with_their_shortfall():
     counts = {t: 1981 for t in SIM_PER_TICK_TOPICS}
     counts["/sim/zmp"] = 1500
     del counts["/joint_states"]
-    missing = missing_sim_messages(counts, 1980)
+    missing = missing_messages(counts, 1980, lockstep=False)  # realtime: references are not per tick
     assert missing == {"/joint_states": 1981, "/sim/zmp": 481}
     md = format_summary_md(BASE | {"message_counts": counts, "bag_missing_messages": missing})
     assert "- bag: **INCOMPLETE**, missing /joint_states: 1981, /sim/zmp: 481" in md
@@ -29,3 +30,12 @@ def test_missing_and_absent_topics_are_named_with_their_shortfall():
 def test_unknown_tick_count_is_reported_as_unknown():
     md = format_summary_md(BASE | {"message_counts": {}, "bag_missing_messages": None})
     assert "completeness unknown" in md
+
+
+def test_lockstep_needs_a_reference_and_command_per_stepped_tick():
+    counts = {t: 1981 for t in SIM_PER_TICK_TOPICS} | {t: 1980 for t in COMMAND_PER_TICK_TOPICS}
+    assert missing_messages(counts, 1980, lockstep=True) == {}  # ticks 0..1979 were commanded
+    counts["/archie/joint_command"] = 1900
+    del counts["/gait/support_phase"]
+    assert missing_messages(counts, 1980, lockstep=True) == {"/archie/joint_command": 80, "/gait/support_phase": 1980}
+    assert missing_messages(counts, 1980, lockstep=False) == {}

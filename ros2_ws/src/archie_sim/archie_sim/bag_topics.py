@@ -53,6 +53,13 @@ SUITE_TOPICS: dict[str, str] = {
 
 _LATCHED = {"/robot_description", "/gait/walk_state"}
 
+# The gait's and torque node's per-tick topics: in lockstep every tick the simulator stepped
+# (0..n-1) had its reference and command, so at least n of each (lookahead and retries add more).
+COMMAND_PER_TICK_TOPICS = ("/gait/joint_trajectory", "/gait/joint_reference", "/gait/support_phase",
+                           "/gait/pelvis_reference", "/gait/zmp_reference", "/gait/com_reference",
+                           "/archie/joint_command", "/dynamics/left_foot_wrench", "/dynamics/right_foot_wrench",
+                           "/dynamics/zmp", "/dynamics/admissibility")
+
 # The simulator's measurement topics: one message per control tick, ticks 0..n.
 SIM_PER_TICK_TOPICS = ("/joint_states", "/sim/left_foot_wrench", "/sim/right_foot_wrench",
                        "/sim/left_ankle_wrench", "/sim/right_ankle_wrench", "/sim/zmp", "/sim/pelvis_odometry")

@@ -11,7 +11,8 @@ closes the bag, analyses it and writes a run folder:
 
 Exit status 0 only if the robot walked forward at least `--min-distance` (default: the
 planned distance minus 5 cm, i.e. 0.55 m for the paper's 0.60 m walk), did not fall, and the
-bag holds every tick the simulator stepped (its per-tick topics: ticks + 1 messages each).
+bag holds every tick the simulator stepped (its per-tick topics: ticks + 1 messages each; in
+lockstep also at least one reference and command message per stepped tick).
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from pathlib import Path
 
 import yaml
 
-from .walk_summary import format_summary_md, missing_sim_messages, run_summary
+from .walk_summary import format_summary_md, missing_messages, run_summary
 
 EXIT_OK, EXIT_WALK_FAILED, EXIT_BAD_OPTIONS, EXIT_PIPELINE_FAILED = 0, 1, 2, 3
 
@@ -267,7 +268,8 @@ def main(argv=None) -> int:
     # The bag must hold every tick the simulator stepped (no data silently lost).
     ticks = ((summary["live"] or {}).get("status") or {}).get("ticks")
     summary["bag_missing_messages"] = (None if ticks in (None, "") else
-                                       missing_sim_messages(summary.get("message_counts") or {}, int(ticks)))
+                                       missing_messages(summary.get("message_counts") or {}, int(ticks),
+                                                        lockstep=a.time_mode == "lockstep"))
     # Unknown (no /sim/status in the bag) counts as a fall: success must be shown, not assumed.
     ok = (summary["fell"] is False and (summary["distance_walked_m"] or 0.0) >= min_distance and sim_code == 0
           and summary["bag_missing_messages"] == {})

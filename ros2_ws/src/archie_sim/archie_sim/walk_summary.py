@@ -27,13 +27,18 @@ def run_summary(bag_dir: Path, analysis_dir: Path, analysis: bool, wall_time_s: 
     return summary
 
 
-def missing_sim_messages(message_counts: dict[str, int], ticks: int) -> dict[str, int]:
-    """{topic: messages missing} of the simulator's per-tick topics in a bag of a run that
-    stepped `ticks` ticks (the simulator publishes ticks 0..ticks: ticks + 1 of each)."""
-    from .bag_topics import SIM_PER_TICK_TOPICS
-    expected = int(ticks) + 1
-    return {t: expected - message_counts.get(t, 0) for t in SIM_PER_TICK_TOPICS
-            if message_counts.get(t, 0) != expected}
+def missing_messages(message_counts: dict[str, int], ticks: int, lockstep: bool) -> dict[str, int]:
+    """{topic: messages missing} in the bag of a run that stepped `ticks` ticks: the simulator
+    publishes ticks 0..ticks (ticks + 1 of each measurement topic); in lockstep each stepped tick
+    also had its references and command (at least `ticks` of each of those topics)."""
+    from .bag_topics import COMMAND_PER_TICK_TOPICS, SIM_PER_TICK_TOPICS
+    ticks = int(ticks)
+    out = {t: ticks + 1 - message_counts.get(t, 0) for t in SIM_PER_TICK_TOPICS
+           if message_counts.get(t, 0) != ticks + 1}
+    if lockstep:
+        out.update({t: ticks - message_counts.get(t, 0) for t in COMMAND_PER_TICK_TOPICS
+                    if message_counts.get(t, 0) < ticks})
+    return out
 
 
 def _bag_line(s: dict) -> str:
