@@ -190,25 +190,33 @@ def _raise_keyboard_interrupt(*_):
     raise KeyboardInterrupt
 
 
-def make_executor(context=None):
-    """The executor of every Archie node process: rclpy's EventsExecutor (C++ event queue, no
-    wait set rebuilt per callback: about 20 % less CPU per node in the lockstep walk,
-    scripts/bench_walk.py) where this rclpy has it, else the SingleThreadedExecutor.
-    ARCHIE_EXECUTOR=single forces the latter (for comparison); ARCHIE_EXECUTOR=events insists
-    on the former. Both run callbacks one at a time, in arrival order per subscription."""
+def executor_kind() -> str:
+    """'events' (rclpy's EventsExecutor: C++ event queue, no wait set rebuilt per callback, about
+    25 % less CPU per node in the lockstep walk, scripts/bench_walk.py) where this rclpy has it,
+    else 'single' (SingleThreadedExecutor). ARCHIE_EXECUTOR=single forces the latter (for
+    comparison); ARCHIE_EXECUTOR=events insists on the former. Both run callbacks one at a
+    time, in arrival order."""
     import os
-    from rclpy.executors import SingleThreadedExecutor
     choice = os.environ.get("ARCHIE_EXECUTOR", "")
     if choice not in ("", "events", "single"):
         raise ValueError(f"ARCHIE_EXECUTOR={choice!r}: expected 'events' or 'single'")
-    if choice != "single":
-        try:
-            from rclpy.experimental import EventsExecutor
-        except ImportError:
-            if choice == "events":
-                raise ValueError("ARCHIE_EXECUTOR=events: this rclpy has no rclpy.experimental.EventsExecutor") from None
-        else:
-            return EventsExecutor(context=context)
+    if choice == "single":
+        return "single"
+    try:
+        from rclpy.experimental import EventsExecutor  # noqa: F401
+    except ImportError:
+        if choice == "events":
+            raise ValueError("ARCHIE_EXECUTOR=events: this rclpy has no rclpy.experimental.EventsExecutor") from None
+        return "single"
+    return "events"
+
+
+def make_executor(context=None):
+    """The executor of every Archie node process (see executor_kind)."""
+    if executor_kind() == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    from rclpy.executors import SingleThreadedExecutor
     return SingleThreadedExecutor(context=context)
 
 

@@ -70,7 +70,7 @@ def offered_profiles(node, topic: str):
 def _make_node():
     from rclpy.node import Node
 
-    from archie_description.ros_common import MatchWatch, declare_from_spec, lean_subscription, take_all
+    from archie_description.ros_common import MatchWatch, declare_from_spec, executor_kind, lean_subscription, take_all
 
     class RecorderNode(Node):
         def __init__(self):
@@ -95,12 +95,18 @@ def _make_node():
             self.bag_path = Path(path)
             self._closed = False
             clock = self.get_clock()
+            # The EventsExecutor runs one callback per message in arrival order, fast enough for
+            # bursts, so each message gets its own receive time. The SingleThreadedExecutor needs
+            # one wait per message and falls behind a burst (the writers' keep-last history then
+            # overwrites unread samples): there a callback also takes what is queued behind it.
+            drain = executor_kind() == "single"
 
             def recorder_for(topic):
-                def record(data):  # this message, then whatever else is queued (one wake-up per burst)
+                def record(data):
                     self.recorder.on_message(topic, clock.now().nanoseconds, data)
-                    for more in take_all(self._subs[topic]):
-                        self.recorder.on_message(topic, clock.now().nanoseconds, more)
+                    if drain:
+                        for more in take_all(self._subs[topic]):
+                            self.recorder.on_message(topic, clock.now().nanoseconds, more)
                 return record
 
             self._subs = {topic: lean_subscription(self, cls, topic, recorder_for(topic),
