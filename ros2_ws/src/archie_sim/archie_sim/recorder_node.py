@@ -105,8 +105,7 @@ def _make_node():
                 def record(data):
                     self.recorder.on_message(topic, clock.now().nanoseconds, data)
                     if drain:
-                        for more in take_all(self._subs[topic]):
-                            self.recorder.on_message(topic, clock.now().nanoseconds, more)
+                        self._record_queued(topic)
                 return record
 
             self._subs = {topic: lean_subscription(self, cls, topic, recorder_for(topic),
@@ -120,15 +119,16 @@ def _make_node():
             signal.signal(signal.SIGTERM, self._request_stop)
             self.get_logger().info(f"recording {len(topics)} topics to {self.bag_path} ({p['storage']})")
 
+        def _record_queued(self, topic: str) -> int:
+            """Record every message queued on `topic`, each with its take time; returns how many."""
+            clock, queued = self.get_clock(), take_all(self._subs[topic])
+            for data in queued:
+                self.recorder.on_message(topic, clock.now().nanoseconds, data)
+            return len(queued)
+
         def _take_all(self) -> int:
-            """Record every message still queued (after the executor stopped), each with its
-            take time; returns how many."""
-            clock, n = self.get_clock(), 0
-            for topic, sub in self._subs.items():
-                for data in take_all(sub):
-                    self.recorder.on_message(topic, clock.now().nanoseconds, data)
-                    n += 1
-            return n
+            """Record every message still queued on any topic (after the executor stopped)."""
+            return sum(self._record_queued(topic) for topic in self._subs)
 
         def _request_stop(self, *_):
             self.exit_code = 0
