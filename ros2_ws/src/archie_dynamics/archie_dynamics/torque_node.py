@@ -17,6 +17,7 @@ import sys
 from collections import OrderedDict
 
 import numpy as np
+from archie_description import cdr_template as cdr
 from archie_description.model import load_model
 from archie_description.ros_common import (MatchWatch, declare_from_spec, lean_publisher, lean_subscription,
                                            reorder_joints, spin_node, stamp_to_ns, stream_qos)
@@ -54,6 +55,13 @@ def pose_to_matrix(pose) -> np.ndarray:
     return t
 
 
+def _output_templates(joint_names) -> dict:
+    """CdrTemplates of the per-tick outputs: joint command (position, velocity, effort in model
+    order), foot wrenches in the sole frames, ZMP in world."""
+    return {"command": cdr.joint_state_template(joint_names), "zmp": cdr.point_stamped_template("world"),
+            **{leg: cdr.wrench_stamped_template(f"{leg}_sole") for leg in ("left", "right")}}
+
+
 class TorqueNode(Node):
     def __init__(self):
         super().__init__("torque_node")
@@ -69,7 +77,8 @@ class TorqueNode(Node):
                                    self.cfg.distribution_method)
         self.buffer = ReferenceBuffer(self.cfg.buffer_size)
         self.prev_velocity: tuple[int, np.ndarray] | None = None
-        self.sent_commands: OrderedDict[int, JointState] = OrderedDict()  # stamp -> command, last buffer_size
+        self.sent_commands: OrderedDict[int, bytes] = OrderedDict()  # stamp -> serialized command, last buffer_size
+        self.cdr = _output_templates(self.joint_names)
         self.pub_cmd = lean_publisher(self, JointState, "/archie/joint_command", STREAM_QOS)
         self.pub_wrench = {leg: lean_publisher(self, WrenchStamped, f"/dynamics/{leg}_foot_wrench", STREAM_QOS)
                            for leg in ("left", "right")}
@@ -147,25 +156,17 @@ class TorqueNode(Node):
         except Exception as exc:  # keep running whatever the reference holds
             self.get_logger().error(f"inverse dynamics failed for tick {stamp_ns} ns: {exc}")
             return
-        header = Header()
-        header.stamp.sec, header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        cmd = JointState(header=header, name=self.joint_names, position=q.tolist(), velocity=qd.tolist(),
-                         effort=res.tau_nm[0].tolist())
+        # serialized into templates (archie_description.cdr_template): publish(bytes) skips rclpy's conversion
+        cmd = self.cdr["command"].encode(stamp_ns, [*q.tolist(), *qd.tolist(), *res.tau_nm[0].tolist()])
         self.pub_cmd.publish(cmd)
         self.sent_commands[stamp_ns] = cmd
         while len(self.sent_commands) > self.cfg.buffer_size:
             self.sent_commands.popitem(last=False)
         for i, leg in enumerate(("left", "right")):
-            w = WrenchStamped()
-            w.header.stamp = header.stamp
-            w.header.frame_id = f"{leg}_sole"
-            w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = (float(v) for v in res.foot_wrench[0, i, :3])
-            w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = (float(v) for v in res.foot_wrench[0, i, 3:])
-            self.pub_wrench[leg].publish(w)
-        zmp = PointStamped()
-        zmp.header.stamp, zmp.header.frame_id = header.stamp, "world"
-        zmp.point.x, zmp.point.y, zmp.point.z = (float(v) for v in res.zmp_m[0])
-        self.pub_zmp.publish(zmp)
+            self.pub_wrench[leg].publish(self.cdr[leg].encode(stamp_ns, res.foot_wrench[0, i].tolist()))
+        self.pub_zmp.publish(self.cdr["zmp"].encode(stamp_ns, res.zmp_m[0].tolist()))
+        header = Header()
+        header.stamp.sec, header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         self.pub_diag.publish(self._diagnostics(header, tick["phase"], res))
 
     def _diagnostics(self, header: Header, phase: str, res) -> DiagnosticArray:

@@ -72,6 +72,32 @@ def _renamed(exc: ValueError, n_steps: int) -> ValueError:
     return exc
 
 
+def _reference_templates(joint_names) -> dict:
+    """CdrTemplates of the per-tick references (docs/interfaces.md): the joint trajectory point
+    (positions, velocities, accelerations), the joint reference (positions, velocities; no
+    effort), the support phase (one per phase), the upright pelvis pose (position), ZMP and CoM."""
+    from archie_description import cdr_template as cdr
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from .planner import PHASES
+    n = len(joint_names)
+    traj = JointTrajectory(joint_names=list(joint_names), points=[JointTrajectoryPoint(
+        positions=[0.0] * n, velocities=[0.0] * n, accelerations=[0.0] * n)])
+    js = JointState(name=list(joint_names), position=[0.0] * n, velocity=[0.0] * n)
+    pose = PoseStamped()
+    pose.header.frame_id = "world"
+    pose.pose.orientation.w = 1.0  # pelvis upright (rotation identity in the plan)
+    return {
+        "trajectory": cdr.CdrTemplate(traj, [(f"points.0.{f}", n) for f in ("positions", "velocities", "accelerations")]),
+        "joint_reference": cdr.CdrTemplate(js, [("position", n), ("velocity", n)]),
+        "phase": {p: cdr.CdrTemplate(Header(frame_id=p), [], stamp_field="stamp") for p in PHASES},
+        "pelvis": cdr.CdrTemplate(pose, [f"pose.position.{c}" for c in "xyz"]),
+        "zmp": cdr.point_stamped_template("world"), "com": cdr.point_stamped_template("world")}
+
+
 def _make_node():
     from geometry_msgs.msg import PointStamped, PoseStamped
     from rclpy.node import Node
@@ -79,12 +105,12 @@ def _make_node():
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header, String
     from std_srvs.srv import Trigger
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    from trajectory_msgs.msg import JointTrajectory
 
     from archie_description.model import load_model
     from archie_description import ros_common
     from archie_description.ros_common import (MatchWatch, declare_from_spec, lean_publisher, lean_subscription,
-                                               ns_to_stamp, stamp_to_ns)
+                                               stamp_to_ns)
 
     from .leg_kinematics import IKError
     from .planner import plan_walk
@@ -117,6 +143,7 @@ def _make_node():
             self.pub_zmp = lean_publisher(self, PointStamped, "/gait/zmp_reference", stream_qos)
             self.pub_com = lean_publisher(self, PointStamped, "/gait/com_reference", stream_qos)
             self.pub_state = self.create_publisher(String, "/gait/walk_state", latched_qos)
+            self.cdr = _reference_templates(self.joint_names)
             self.create_service(Trigger, "/gait/start", self._on_start)
             self.match_watch = MatchWatch(self, [self.pub_traj, self.pub_js, self.pub_phase, self.pub_pelvis,
                                                  self.pub_zmp, self.pub_com])
@@ -166,33 +193,17 @@ def _make_node():
                 self._publish_reference(ref)
 
         def _publish_reference(self, ref):
+            # serialized into templates (archie_description.cdr_template): publish(bytes) skips rclpy's conversion
             self._publish_state(ref.state)
-            stamp = ns_to_stamp(ref.stamp_ns)
-            self.pub_phase.publish(Header(stamp=stamp, frame_id=ref.phase))
-            pose = PoseStamped()
-            pose.header = Header(stamp=stamp, frame_id="world")
-            p = ref.pelvis_in_world[:3, 3]
-            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
-            pose.pose.orientation.w = 1.0  # pelvis upright (rotation identity in the plan)
-            self.pub_pelvis.publish(pose)
+            t, c = ref.stamp_ns, self.cdr
+            self.pub_phase.publish(c["phase"][ref.phase].encode(t))
+            self.pub_pelvis.publish(c["pelvis"].encode(t, ref.pelvis_in_world[:3, 3].tolist()))
             # The torque node's three inputs go first (they gate the lockstep tick), then the rest.
-            traj = JointTrajectory()
-            traj.header = Header(stamp=stamp, frame_id="")
-            traj.joint_names = self.joint_names
-            traj.points = [JointTrajectoryPoint(positions=ref.q_rad.tolist(), velocities=ref.qd_rad_s.tolist(),
-                                                accelerations=ref.qdd_rad_s2.tolist())]
-            self.pub_traj.publish(traj)
-            for pub, pt in ((self.pub_zmp, ref.zmp_in_world_m), (self.pub_com, ref.com_in_world_m)):
-                msg = PointStamped()
-                msg.header = Header(stamp=stamp, frame_id="world")
-                msg.point.x, msg.point.y, msg.point.z = (float(v) for v in pt)
-                pub.publish(msg)
-            js = JointState()
-            js.header = Header(stamp=stamp, frame_id="")
-            js.name = self.joint_names
-            js.position = ref.q_rad.tolist()
-            js.velocity = ref.qd_rad_s.tolist()
-            self.pub_js.publish(js)
+            q, qd = ref.q_rad.tolist(), ref.qd_rad_s.tolist()
+            self.pub_traj.publish(c["trajectory"].encode(t, [*q, *qd, *ref.qdd_rad_s2.tolist()]))
+            self.pub_zmp.publish(c["zmp"].encode(t, ref.zmp_in_world_m.tolist()))
+            self.pub_com.publish(c["com"].encode(t, ref.com_in_world_m.tolist()))
+            self.pub_js.publish(c["joint_reference"].encode(t, [*q, *qd]))
 
     return GaitNode()
 

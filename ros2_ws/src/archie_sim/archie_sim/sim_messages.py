@@ -30,12 +30,18 @@ def clock_msg(time_ns: int) -> Clock:
 
 
 class MeasurementMessages:
-    """Pre-built messages of one tick, refilled in place by `fill` (building an Odometry with
-    its covariance arrays costs more than publishing it; rclpy serializes at publish)."""
+    """The messages of one tick: `fill` writes a SimMeasurement into pre-built rclpy messages
+    (`joint_states`, `wrenches[topic]`, `zmp`, `odometry`, `clock`); `encode` gives the same
+    messages serialized, {topic: CDR bytes}, written into templates (archie_description.
+    cdr_template: no Python -> C conversion per publish). Covariances stay zero (unknown)."""
 
     def __init__(self, joint_names):
+        from archie_description import cdr_template as cdr
+
+        n = len(joint_names)
         self.joint_states = JointState()
         self.joint_states.name = list(joint_names)
+        self.joint_states.position = self.joint_states.velocity = self.joint_states.effort = [0.0] * n
         self.wrenches = {}
         for leg in LEGS:
             for kind in ("foot", "ankle"):
@@ -48,6 +54,29 @@ class MeasurementMessages:
         self.odometry.header.frame_id = "world"
         self.odometry.child_frame_id = "pelvis"
         self.clock = Clock()
+        self._cdr = {
+            "/clock": cdr.CdrTemplate(self.clock, [], stamp_field="clock"),
+            "/joint_states": cdr.joint_state_template(joint_names),
+            **{topic: cdr.wrench_stamped_template(w.header.frame_id) for topic, w in self.wrenches.items()},
+            "/sim/zmp": cdr.point_stamped_template("world"),
+            "/sim/pelvis_odometry": cdr.CdrTemplate(self.odometry, [
+                *(f"pose.pose.position.{c}" for c in "xyz"), *(f"pose.pose.orientation.{c}" for c in "xyzw"),
+                *(f"twist.twist.linear.{c}" for c in "xyz"), *(f"twist.twist.angular.{c}" for c in "xyz")]),
+        }
+
+    def encode(self, m) -> dict[str, bytes]:
+        """{topic: serialized message} of SimMeasurement `m`, /clock first."""
+        t, cdr = m.time_ns, self._cdr
+        out = {"/clock": cdr["/clock"].encode(t),
+               "/joint_states": cdr["/joint_states"].encode(
+                   t, np.concatenate([m.q_rad, m.qd_rad_s, m.tau_applied_nm]).tolist())}
+        for leg in LEGS:
+            for kind, w in (("foot", m.foot_wrench_contact[leg]), ("ankle", m.foot_wrench_ankle[leg])):
+                topic = f"/sim/{leg}_{kind}_wrench"
+                out[topic] = cdr[topic].encode(t, np.asarray(w, dtype=float).tolist())
+        out["/sim/zmp"] = cdr["/sim/zmp"].encode(t, np.asarray(m.zmp_in_world_m, dtype=float).tolist())
+        out["/sim/pelvis_odometry"] = cdr["/sim/pelvis_odometry"].encode(t, _odometry_values(m))
+        return out
 
     def fill(self, m) -> None:
         t = stamp(m.time_ns)
@@ -66,6 +95,14 @@ class MeasurementMessages:
         _fill_odometry(self.odometry, m, t)
 
 
+def _odometry_values(m) -> list[float]:
+    """Pelvis position (world, m), orientation (x, y, z, w), linear (m/s) and angular (rad/s)
+    velocity expressed in the pelvis frame: the float fields of nav_msgs/Odometry in order."""
+    r = m.pelvis_rot_in_world
+    return np.concatenate([m.pelvis_pos_in_world_m, quat_xyzw_from_rot(r), r.T @ m.pelvis_lin_vel_in_world_m_s,
+                           r.T @ m.pelvis_ang_vel_in_world_rad_s]).tolist()
+
+
 def _fill_wrench(msg: WrenchStamped, w: np.ndarray, t: Time) -> None:
     msg.header.stamp = t
     f, tq = msg.wrench.force, msg.wrench.torque
@@ -74,16 +111,10 @@ def _fill_wrench(msg: WrenchStamped, w: np.ndarray, t: Time) -> None:
 
 def _fill_odometry(msg: Odometry, m, t: Time) -> None:
     msg.header.stamp = t
-    p, r = m.pelvis_pos_in_world_m, m.pelvis_rot_in_world
-    pos = msg.pose.pose.position
-    pos.x, pos.y, pos.z = (float(v) for v in p)
-    o = msg.pose.pose.orientation
-    o.x, o.y, o.z, o.w = (float(v) for v in quat_xyzw_from_rot(r))
-    v = r.T @ m.pelvis_lin_vel_in_world_m_s
-    w = r.T @ m.pelvis_ang_vel_in_world_rad_s
+    v = _odometry_values(m)
+    pos, o = msg.pose.pose.position, msg.pose.pose.orientation
     tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
-    tl.x, tl.y, tl.z = (float(c) for c in v)
-    ta.x, ta.y, ta.z = (float(c) for c in w)
+    pos.x, pos.y, pos.z, o.x, o.y, o.z, o.w, tl.x, tl.y, tl.z, ta.x, ta.y, ta.z = v
 
 
 def status_msg(t: Time, level: int, message: str, values: dict) -> DiagnosticArray:

@@ -259,15 +259,14 @@ class SimNode(Node):
     # --- publishing ----------------------------------------------------------------------------
     def _publish(self, m) -> None:
         self.last_measure = m
-        out = self.out
-        self.pub_clock.publish(msgs.clock_msg(m.time_ns))  # first: it releases the next command
+        cdr = self.out.encode(m)  # serialized messages: publish(bytes) skips rclpy's conversion
+        self.pub_clock.publish(cdr["/clock"])  # first: it releases the next command
         self.t_clock_sent = time.monotonic()
-        out.fill(m)
-        self.pub_js.publish(out.joint_states)
-        for topic, w in out.wrenches.items():
-            self.pub_wrench[topic].publish(w)
-        self.pub_zmp.publish(out.zmp)
-        self.pub_odom.publish(out.odometry)
+        self.pub_js.publish(cdr["/joint_states"])
+        for topic, pub in self.pub_wrench.items():
+            pub.publish(cdr[topic])
+        self.pub_zmp.publish(cdr["/sim/zmp"])
+        self.pub_odom.publish(cdr["/sim/pelvis_odometry"])
 
     def real_time_factor(self) -> float:
         if self.t_start is None:
