@@ -2,10 +2,11 @@
 """Benchmark (issue 5): real-time factor of the lockstep walk with all nodes as processes,
 against pybullet alone stepping the same robot at the same physics rate, in one run.
 
-    python scripts/bench_walk.py [--steps 2] [--executors events single]
+    python scripts/bench_walk.py [--steps 2] [--executors events single] [--scheds batch other] [--repeat 2]
 
 Prints both real-time factors and their ratio (pipeline cost on top of the physics), and the CPU
-seconds per node; with several --executors one walk each, side by side.
+seconds per node; with several --executors / --scheds one walk per combination, side by side,
+the whole sequence --repeat times (walks alternate, so a change in machine load hits all alike).
 """
 from __future__ import annotations
 
@@ -35,14 +36,14 @@ def pybullet_alone_rtf(sim_seconds: float) -> float:
     return sim_seconds / bench_sim.bench_pybullet_alone(model, cfg, torques, pelvis)
 
 
-def run_walk(steps: int, lookahead_ticks: int | None, executor: str) -> tuple[int, dict]:
-    """One `archie_walk --no-analysis` with ARCHIE_EXECUTOR=executor ('' = the default);
-    returns its exit code and summary.json."""
+def run_walk(steps: int, lookahead_ticks: int | None, executor: str, sched: str) -> tuple[int, dict]:
+    """One `archie_walk --no-analysis --sched sched` with ARCHIE_EXECUTOR=executor ('' = the
+    default); returns its exit code and summary.json."""
     out = Path(tempfile.mkdtemp(prefix="archie-bench-")) / "run"
     exe = Path(sys.executable).parent / "archie_walk"
     extra = [] if lookahead_ticks is None else ["--lookahead-ticks", str(lookahead_ticks)]
     env = dict(os.environ, ARCHIE_EXECUTOR=executor)
-    r = subprocess.run([str(exe), "--out", str(out), "--steps", str(steps), "--no-analysis", *extra],
+    r = subprocess.run([str(exe), "--out", str(out), "--steps", str(steps), "--no-analysis", "--sched", sched, *extra],
                        capture_output=True, text=True, env=env)
     summary = out / "summary.json"
     if not summary.exists():
@@ -57,12 +58,16 @@ def main() -> int:
     ap.add_argument("--executors", nargs="+", default=[""], choices=["", "events", "single"],
                     help="ARCHIE_EXECUTOR of each walk, one walk each, side by side ('' = default); "
                          "e.g. --executors events single")
+    ap.add_argument("--scheds", nargs="+", default=["auto"], choices=["auto", "batch", "other"],
+                    help="archie_walk --sched of each walk (auto = batch in lockstep); e.g. --scheds batch other")
+    ap.add_argument("--repeat", type=int, default=1, help="run the whole sequence of walks this many times")
     a = ap.parse_args()
-    walks = [(ex or "default", *run_walk(a.steps, a.lookahead_ticks, ex)) for ex in a.executors]
+    walks = [(f"{ex or 'default'} executor, sched {sc}", *run_walk(a.steps, a.lookahead_ticks, ex, sc))
+             for _ in range(a.repeat) for ex in a.executors for sc in a.scheds]
     alone = pybullet_alone_rtf(walks[0][2]["duration_s"])
     print(f"{'real-time factor, pybullet alone (same robot, rate)':<52}{alone:>8.2f}")
     for name, code, s in walks:
-        print(f"walk [{name} executor]: {a.steps} steps, exit {code}, sim {s['duration_s']:.2f} s, wall {s['wall_time_s']:.2f} s")
+        print(f"walk [{name}]: {a.steps} steps, exit {code}, sim {s['duration_s']:.2f} s, wall {s['wall_time_s']:.2f} s")
         print(f"{'  real-time factor, lockstep pipeline (4 processes)':<52}{s['real_time_factor']:>8.2f}")
         print(f"{'  pipeline / pybullet-alone':<52}{s['real_time_factor'] / alone:>8.3f}")
         cpu = s.get("cpu_s_during_walk") or {}

@@ -45,6 +45,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="control tick rate of gait, torque and sim nodes (default 200 lockstep, 100 realtime)")
     p.add_argument("--lookahead-ticks", type=int, default=None,
                    help="gait publishes this many ticks ahead of the clock (default 3 lockstep, 0 realtime; 0..10)")
+    p.add_argument("--sched", choices=("auto", "batch", "other"), default="auto",
+                   help="Linux scheduling policy of the node processes: batch (SCHED_BATCH: a woken process "
+                        "does not preempt the running one; for throughput) or other (SCHED_OTHER, the usual "
+                        "policy; for latency); auto (default) = batch in lockstep, other in realtime")
     p.add_argument("--gui", action="store_true", help="pybullet GUI (needs a display)")
     p.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
     p.add_argument("--out", type=Path, default=None, help="run folder (default runs/<date-time>)")
@@ -65,6 +69,9 @@ def parse_args(argv=None) -> argparse.Namespace:
         a.lookahead_ticks = 3 if a.time_mode == "lockstep" else 0
     if not 0 <= a.lookahead_ticks <= 10:
         p.error("--lookahead-ticks must be in 0..10")
+    if a.sched == "auto":
+        # a lockstep run is a throughput job: measured 10-20 % faster under SCHED_BATCH (README)
+        a.sched = "batch" if a.time_mode == "lockstep" else "other"
     if a.control_rate_hz is None:
         a.control_rate_hz = 200.0 if a.time_mode == "lockstep" else 100.0
     if a.control_rate_hz not in (50.0, 100.0, 200.0, 250.0, 500.0, 1000.0):
@@ -72,11 +79,32 @@ def parse_args(argv=None) -> argparse.Namespace:
     return a
 
 
-class Processes:
-    """The node processes of one run; all are stopped by PID however the run ends."""
+def sched_policy(name: str) -> int | None:
+    """os.SCHED_BATCH / os.SCHED_OTHER for 'batch' / 'other'; None where the OS has no such policy."""
+    return getattr(os, {"batch": "SCHED_BATCH", "other": "SCHED_OTHER"}[name], None)
 
-    def __init__(self, env: dict, log_dir: Path):
-        self.env, self.log_dir, self.procs = env, log_dir, {}
+
+def _set_own_policy(policy: int) -> None:
+    """In the child before exec; a refusal (a restricted container) leaves the policy as it was."""
+    try:
+        os.sched_setscheduler(0, policy, os.sched_param(0))
+    except OSError:
+        pass
+
+
+def _policy_of(pid: int) -> int | None:
+    try:
+        return os.sched_getscheduler(pid)
+    except OSError:  # the process has already ended
+        return None
+
+
+class Processes:
+    """The node processes of one run; all are stopped by PID however the run ends.
+    `sched`: Linux scheduling policy set in each child before exec, so all its threads inherit it."""
+
+    def __init__(self, env: dict, log_dir: Path, sched: int | None = None):
+        self.env, self.log_dir, self.procs, self.sched = env, log_dir, {}, sched
 
     def start(self, name: str, exe: str, params_file: Path) -> subprocess.Popen:
         """Start console script `exe` of the venv with its parameter file."""
@@ -85,7 +113,12 @@ class Processes:
 
     def start_cmd(self, name: str, cmd: list[str]) -> subprocess.Popen:
         log = open(self.log_dir / f"{name}.log", "wb")
-        proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        policy = self.sched
+        proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                preexec_fn=None if policy is None else lambda: _set_own_policy(policy))
+        if policy is not None and _policy_of(proc.pid) not in (policy, None):
+            print(f"[archie_walk] {name}: could not set scheduling policy {policy}; runs with "
+                  f"{_policy_of(proc.pid)}", file=sys.stderr)
         self.procs[name] = (proc, log)
         return proc
 
@@ -207,8 +240,8 @@ def main(argv=None) -> int:
         files[name].write_text(yaml.safe_dump(content, sort_keys=False))
 
     print(f"[archie_walk] run folder {run}  (ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, {a.time_mode}, "
-          f"{len(lengths)} steps {lengths} m, plan {plan.duration_s:.2f} s)", flush=True)
-    procs = Processes(env, run / "logs")
+          f"{len(lengths)} steps {lengths} m, plan {plan.duration_s:.2f} s, sched {a.sched})", flush=True)
+    procs = Processes(env, run / "logs", sched_policy(a.sched))
     live_path = run / "live.json"
     sim_code = None
     wall = 0.0
@@ -263,7 +296,7 @@ def main(argv=None) -> int:
     # its start-up): where the pipeline's time goes, beside the real-time factor
     summary["cpu_s_during_walk"] = cpu_walk
     summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
-                    "sim_exit_code": sim_code, "time_mode": a.time_mode, "step_lengths_m": list(lengths)})
+                    "sim_exit_code": sim_code, "time_mode": a.time_mode, "sched": a.sched, "step_lengths_m": list(lengths)})
     summary["live"] = json.loads(live_path.read_text()) if live_path.exists() else None
     # The bag must hold every tick the simulator stepped (no data silently lost).
     ticks = ((summary["live"] or {}).get("status") or {}).get("ticks")
