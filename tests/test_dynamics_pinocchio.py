@@ -51,11 +51,18 @@ def test_random_single_support_matches_pinocchio(model, dyn, ref, stance):
 def test_per_sample_equals_batch(model, dyn, phase):
     """sample() runs the plain-float recursion, batch() the vectorised one."""
     q, qd, qdd = random_motion(model, 20, seed=3)
-    res = dyn.batch(q, qd, qdd, phase)
-    for k in range(20):
-        one = dyn.sample(q[k], qd[k], qdd[k], phase)
-        np.testing.assert_allclose(one.tau_nm[0], res.tau_nm[k], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(one.foot_wrench[0], res.foot_wrench[k], rtol=0, atol=1e-12)
+    rng = np.random.default_rng(5)
+    pelvis = np.broadcast_to(np.eye(4), (20, 4, 4)).copy()
+    pelvis[:, :3, 3] = rng.uniform(-1, 1, (20, 3))
+    for poses in (None, pelvis):
+        res = dyn.batch(q, qd, qdd, phase, poses)
+        for k in range(20):
+            one = dyn.sample(q[k], qd[k], qdd[k], phase, None if poses is None else poses[k])
+            assert one.zmp_frame == res.zmp_frame and one.root[0] == res.root[k]
+            for field in ("tau_nm", "foot_wrench", "zmp_m", "root_share", "cop_in_sole_m", "root_sole_in_world",
+                          "other_sole_in_root", "zmp_margin_m", "min_normal_force_n", "friction_ratio", "admissible"):
+                np.testing.assert_allclose(getattr(one, field)[0], getattr(res, field)[k], rtol=0, atol=1e-12,
+                                           err_msg=field)
 
 
 @pytest.mark.parametrize("stance", ["left", "right"])

@@ -8,6 +8,7 @@ sole origin), the ZMP and the admissibility margins.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +16,7 @@ from archie_description.model import ArchieModel
 
 from . import admissibility as adm
 from .chain import STANCES, build_chain
-from .contact import split_double_support, split_double_support_one, wrench_to_parent, zmp_on_ground
+from .contact import EPS_FORCE_N, split_double_support, split_double_support_one, wrench_to_parent, zmp_on_ground
 from .newton_euler import backward, forward, ground_wrench_on_stance_sole
 from .recursion_scalar import ScalarChain, frame_arrays
 
@@ -61,6 +62,26 @@ def _homogeneous(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
     t = np.zeros(rot.shape[:-2] + (4, 4))
     t[..., :3, :3], t[..., :3, 3], t[..., 3, 3] = rot, pos, 1.0
     return t
+
+
+def _cop_one(w) -> list[float]:
+    """contact.zmp_on_ground for one wrench (list of 6 floats)."""
+    fz = w[2]
+    return [-w[4] / fz, w[3] / fz, 0.0] if fz > EPS_FORCE_N else [math.nan] * 3
+
+
+def _rectangle_margin_one(x: float, y: float, length_m: float, width_m: float) -> float:
+    """admissibility.rectangle_margin for one point."""
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return -math.inf
+    qx, qy = abs(x) - length_m / 2, abs(y) - width_m / 2
+    return -(math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0))
+
+
+def _friction_ratio_one(w) -> float:
+    """admissibility.friction_ratio for one wrench (list of 6 floats)."""
+    ft, fn = math.hypot(w[0], w[1]), w[2]
+    return ft / fn if fn > 0 else (math.inf if ft > 0 else 0.0)
 
 
 class InverseDynamics:
@@ -121,6 +142,8 @@ class InverseDynamics:
             idx = np.nonzero(roots == root)[0]
             if idx.size:
                 self._solve_root(root, idx, q[idx], qd[idx], qdd[idx], double[idx], out, scalar)
+        if scalar:
+            return self._finish_one(roots, bool(double[0]), out, pelvis_in_world)
         return self._finish(q, roots, double, out, pelvis_in_world)
 
     def _solve_root(self, root, idx, q, qd, qdd, double, out, scalar):
@@ -172,6 +195,39 @@ class InverseDynamics:
         out["share"][idx] = share
         out["other"][idx] = _homogeneous(other_rot, other_pos)
         out["pelvis"][idx] = _homogeneous(rot_in_sole[:, 5], origin_in_sole[:, 5]) @ chain.pelvis_in_frame5
+
+    def _finish_one(self, roots, double: bool, out, pelvis_in_world) -> DynamicsResult:
+        """`_finish` for one sample in plain floats (numpy costs more than the arithmetic for
+        one sample); equal to it to rounding (tests/test_dynamics_pinocchio.py)."""
+        wrench, share = out["wrench"][0], float(out["share"][0])
+        ri = LEG_INDEX[roots[0]]
+        w_root, w_other = wrench[ri].tolist(), wrench[1 - ri].tolist()
+        cop = np.array([[_cop_one(wrench[k].tolist()) for k in range(2)]])
+        length, width = self.sole
+        zmp_root = out["zmp"][0].tolist()
+        if double:
+            corners = adm.sole_corners(np.stack([np.eye(3), out["other"][0, :3, :3]]),
+                                       np.stack([np.zeros(3), out["other"][0, :3, 3]]), length, width)
+            margin = adm.signed_distance_to_polygon(out["zmp"][0, :2], adm.convex_hull(corners.reshape(-1, 2)))
+        else:
+            margin = _rectangle_margin_one(zmp_root[0], zmp_root[1], length, width)
+        other_loaded = double and share < 1.0
+        root_loaded = not double or share > 0.0
+        fn_root, fn_other = w_root[2], w_other[2]
+        min_fn = min(fn_root if root_loaded else math.inf, fn_other if other_loaded else math.inf)
+        if not math.isfinite(min_fn):
+            min_fn = fn_root + fn_other
+        friction = max(_friction_ratio_one(w_root) if root_loaded else 0.0,
+                       _friction_ratio_one(w_other) if other_loaded else 0.0)
+        admissible = min_fn > 0 and margin >= 0 and friction <= self.mu
+        zmp, frame, root_in_world = out["zmp"], "root_sole", np.eye(4)[None]
+        if pelvis_in_world is not None:
+            root_in_world = (np.asarray(pelvis_in_world, dtype=float).reshape(4, 4) @ np.linalg.inv(out["pelvis"][0]))[None]
+            zmp = (root_in_world[0, :3, :3] @ zmp[0] + root_in_world[0, :3, 3])[None]
+            frame = "world"
+        return DynamicsResult(out["tau"], out["wrench"], zmp, frame, roots, out["share"], cop, root_in_world,
+                              out["other"], np.array([margin]), np.array([min_fn]), np.array([friction]),
+                              np.array([admissible]))
 
     def _finish(self, q, roots, double, out, pelvis_in_world) -> DynamicsResult:
         n = q.shape[0]
