@@ -75,7 +75,7 @@ def test_reorder_joints_validates():
 _EXIT_NODE = """
 import sys, time
 from rclpy.node import Node
-from archie_description.ros_common import make_executor, spin_node
+from archie_description.ros_common import end_spin, make_executor, spin_node
 
 class Ender(Node):
     def __init__(self):
@@ -87,7 +87,7 @@ class Ender(Node):
     def tick(self):
         self.calls += 1
         if self.calls == 3:
-            self.exit_code = 7
+            end_spin(self, 7)
         elif self.calls == 4:
             raise RuntimeError("callback ran after exit_code was set")
 
@@ -100,8 +100,8 @@ sys.exit(spin_node(Ender))
 
 @pytest.mark.parametrize("executor", ["", "events", "single"])
 def test_spin_node_ends_with_the_exit_code_a_callback_sets(executor):
-    """A node ends its process by setting exit_code (the EventsExecutor swallows exceptions
-    raised in callbacks, so SystemExit there would not end it)."""
+    """A node ends its process with end_spin (the EventsExecutor swallows exceptions raised
+    in callbacks, so SystemExit there would not end it); no callback runs after it."""
     env = ros_env()
     env["ARCHIE_EXECUTOR"] = executor
     r = subprocess.run([sys.executable, "-c", _EXIT_NODE], env=env, capture_output=True, text=True, timeout=60)

@@ -220,11 +220,20 @@ def make_executor(context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def spin_node(factory: Callable[[], Any], args=None) -> int:
-    """Create the node with `factory`, spin until SIGINT/SIGTERM or until the node sets its
-    `exit_code` attribute (the process's exit status), shut down cleanly.
+def end_spin(node, code: int) -> None:
+    """End the node's process with exit status `code`: spin_node stops after this callback."""
+    node.exit_code = code
+    until = getattr(node, "_archie_spin_until", None)
+    if until is not None and not until.done():
+        until.set_result(code)
 
-    A node ends the run by setting `exit_code`, not by raising from a callback: the
+
+def spin_node(factory: Callable[[], Any], args=None) -> int:
+    """Create the node with `factory`, spin until SIGINT/SIGTERM or until the node ends the
+    run with `end_spin(node, code)` (sets its `exit_code`, the process's exit status), shut
+    down cleanly.
+
+    A node ends the run with end_spin, not by raising from a callback: the
     EventsExecutor logs an exception raised in a callback and goes on. The node may define
     `on_shutdown()` (called before destroy, e.g. to close a bag).
     """
@@ -242,10 +251,14 @@ def spin_node(factory: Callable[[], Any], args=None) -> int:
             print(f"refusing to start: {exc}", file=sys.stderr)
             raise SystemExit(2) from None
         executor.add_node(node)
-        # spin_once with a timeout, not spin(): Python signal handlers (SIGTERM, the
-        # recorder's SIGINT) run between two calls, and exit_code is checked there.
+        from rclpy.task import Future
+        node._archie_spin_until = until = Future()  # end_spin completes it
+        # The executor runs callbacks until the node ends the run (end_spin) or for at most
+        # 0.1 s: then Python signal handlers (SIGTERM, the recorder's SIGINT) that arrived
+        # while no callback ran get their turn, and exit_code is checked. Not spin_once per
+        # callback: the Python loop around it cost the recorder 16 % of its CPU.
         while rclpy.ok() and getattr(node, "exit_code", None) is None:
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_until_future_complete(until, timeout_sec=0.1)
         code = int(getattr(node, "exit_code", None) or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

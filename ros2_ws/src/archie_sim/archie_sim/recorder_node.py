@@ -70,7 +70,7 @@ def offered_profiles(node, topic: str):
 def _make_node():
     from rclpy.node import Node
 
-    from archie_description.ros_common import MatchWatch, declare_from_spec, executor_kind, lean_subscription, take_all
+    from archie_description.ros_common import MatchWatch, declare_from_spec, end_spin, executor_kind, lean_subscription, take_all
 
     class RecorderNode(Node):
         def __init__(self):
@@ -131,7 +131,7 @@ def _make_node():
             return sum(self._record_queued(topic) for topic in self._subs)
 
         def _request_stop(self, *_):
-            self.exit_code = 0
+            end_spin(self, 0)
 
         def _drain(self):
             """Take what DDS still delivers after the stop, until 3 quiet polls or the timeout."""

@@ -38,7 +38,7 @@ def _make_node():
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from archie_description.ros_common import declare_from_spec
+    from archie_description.ros_common import declare_from_spec, end_spin
 
     class ReplayNode(Node):
         def __init__(self):
@@ -163,7 +163,7 @@ def _make_node():
 
         def _check_done(self):
             if self._done.is_set() and (self.exit_when_done or self.error):
-                self.exit_code = 1 if self.error else 0  # spin_node stops
+                end_spin(self, 1 if self.error else 0)  # spin_node stops
 
         def on_shutdown(self):
             self._stop.set()

@@ -32,7 +32,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from archie_description.model import LEGS, load_model
-from archie_description.ros_common import (MatchWatch, clock_qos, declare_from_spec, latched_qos, lean_publisher,
+from archie_description.ros_common import (MatchWatch, clock_qos, declare_from_spec, end_spin, latched_qos, lean_publisher,
                                           lean_subscription, reorder_joints, spin_node, stamp_to_ns, stream_qos)
 
 from . import sim_messages as msgs
@@ -311,7 +311,7 @@ class SimNode(Node):
                 pub.wait_for_all_acked(rclpy.duration.Duration(seconds=left))
             except Exception:  # noqa: BLE001 - best effort before exit
                 pass
-        self.exit_code = code
+        end_spin(self, code)
 
     def on_shutdown(self) -> None:
         if not self.finished and rclpy.ok():
