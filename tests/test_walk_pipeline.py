@@ -176,3 +176,56 @@ def test_realtime_mode_runs_end_to_end(tmp_path):
     assert s["message_counts"]["/joint_states"] == ticks + 1  # ticks 0..n, seen live and in the bag
     print(f"realtime walk: success={s['success']} distance={s['distance_walked_m']:.3f} m "
           f"missed={status['missed_commands']} of {ticks} ticks")
+
+
+def _pids_with_arg(arg: str) -> list[int]:
+    """PIDs of the processes whose command line holds `arg` (Linux /proc)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if arg in (entry / "cmdline").read_bytes().decode(errors="replace").split("\0"):
+                    pids.append(int(entry.name))
+            except OSError:
+                pass
+    return pids
+
+
+@pytest.mark.timeout(1000)
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="needs Linux /proc")
+def test_a_stalled_recorder_catches_up_without_losing_messages(tmp_path):
+    """The recorder stopped (SIGSTOP) for 0.5 s mid-walk: the writers keep enough history
+    (ros_common.STREAM_DEPTH) for it to catch up, and the bag is complete."""
+    import os
+    import signal
+    import time
+    out = tmp_path / "run"
+    exe = Path(sys.executable).parent / "archie_walk"
+    walk = subprocess.Popen([str(exe), "--out", str(out), "--domain-id", str(next_domain_id()), "--no-analysis"],
+                            env=ros_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    stopped = []
+    try:
+        deadline = time.monotonic() + 300
+        sim_log = out / "logs" / "sim.log"
+        while not (sim_log.exists() and "start: tick 0" in sim_log.read_text(errors="replace")):
+            assert walk.poll() is None and time.monotonic() < deadline, "the walk did not start"
+            time.sleep(0.05)
+        time.sleep(1.5)  # mid-walk (the paper's walk runs about 10 s of sim time)
+        stopped = _pids_with_arg(str(out / "params" / "recorder.yaml"))
+        assert len(stopped) == 1, stopped
+        os.kill(stopped[0], signal.SIGSTOP)
+        time.sleep(0.5)
+        os.kill(stopped[0], signal.SIGCONT)
+        log, _ = walk.communicate(timeout=600)
+    finally:
+        for pid in stopped:
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+        if walk.poll() is None:
+            walk.send_signal(signal.SIGINT)
+            walk.wait(60)
+    summary = json.loads((out / "summary.json").read_text())
+    assert walk.returncode == 0, log[-4000:]
+    assert summary["bag_missing_messages"] == {}

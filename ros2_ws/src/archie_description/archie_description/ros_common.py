@@ -20,18 +20,26 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 
+# History depth of the per-tick streams and /clock: a writer keeps its last 2000 samples (10 s
+# at 200 Hz) for a reliable reader that falls behind. Measured: with 100, a recorder stopped
+# for 0.3 s mid-walk lost about 60 messages per topic (one walk in about 15 lost 10 without
+# being stopped); with 2000 a stop of 0.8 s lost none.
+STREAM_DEPTH = 2000
+
+
 def stream_qos():
-    """Recorded / lock-stepped streams: reliable, volatile, keep_last 100 (docs/interfaces.md)."""
+    """Recorded / lock-stepped streams: reliable, volatile, keep_last STREAM_DEPTH (docs/interfaces.md)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                      history=HistoryPolicy.KEEP_LAST, depth=100)
+                      history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH)
 
 
 def clock_qos():
-    """/clock: reliable, volatile, keep_last 10 (rclpy's time source subscribes best effort)."""
+    """/clock: reliable, volatile, keep_last STREAM_DEPTH (rclpy's time source subscribes best
+    effort, depth 1; the recorder reliably)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                      history=HistoryPolicy.KEEP_LAST, depth=10)
+                      history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH)
 
 
 def latched_qos():

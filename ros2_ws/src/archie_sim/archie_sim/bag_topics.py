@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from archie_description.ros_common import STREAM_DEPTH
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
 
@@ -21,9 +22,9 @@ class TopicQos:
     depth: int = 100
 
 
-STREAM_QOS = TopicQos("reliable", "volatile", "keep_last", 100)
+STREAM_QOS = TopicQos("reliable", "volatile", "keep_last", STREAM_DEPTH)
 LATCHED_QOS = TopicQos("reliable", "transient_local", "keep_last", 1)
-CLOCK_QOS = TopicQos("reliable", "volatile", "keep_last", 10)
+CLOCK_QOS = STREAM_QOS
 
 # topic -> ROS 2 message type (interfaces.md, Topics table; services are not recorded).
 SUITE_TOPICS: dict[str, str] = {
@@ -66,7 +67,7 @@ SIM_PER_TICK_TOPICS = ("/joint_states", "/sim/left_foot_wrench", "/sim/right_foo
 
 
 def topic_qos(topic: str) -> TopicQos:
-    """QoS of `topic` per interfaces.md (streams: reliable, volatile, keep_last 100)."""
+    """QoS of `topic` per interfaces.md (streams and /clock: reliable, volatile, keep_last STREAM_DEPTH)."""
     if topic in _LATCHED:
         return LATCHED_QOS
     if topic == "/clock":
