@@ -93,3 +93,23 @@ def test_bad_input_is_rejected(dyn):
         InverseDynamics(dyn.model, friction_coefficient=0.0)
     with pytest.raises(ValueError, match="double_support_root"):
         InverseDynamics(dyn.model, double_support_root="middle")
+
+
+@pytest.mark.parametrize("bad", [("fz", 2), ("fx", 0), ("fy_inf", 1)])
+def test_one_sample_finish_equals_batch_finish_on_non_finite_wrenches(dyn, bad):
+    """The plain-float finish propagates NaN like numpy (min/max of NaN), in double support."""
+    name, col = bad
+    wrench = np.zeros((1, 2, 6))
+    wrench[0, :, 2] = 20.0
+    wrench[0, :, 0] = 0.5
+    wrench[0, 1, col] = np.inf if name.endswith("inf") else np.nan
+    other = np.eye(4)[None].copy()
+    other[0, 1, 3] = -0.1
+    for share in (0.0, 0.5, 1.0):
+        out = dict(tau=np.zeros((1, 10)), wrench=wrench.copy(), zmp=np.array([[0.01, -0.05, 0.0]]),
+                   share=np.array([share]), other=other.copy(), pelvis=np.eye(4)[None].copy())
+        roots = np.array(["left"], dtype=object)
+        one = dyn._finish_one(roots, True, {k: v.copy() for k, v in out.items()}, None)
+        ref = dyn._finish(np.zeros((1, 10)), roots, np.array([True]), out, None)
+        for field in ("zmp_margin_m", "min_normal_force_n", "friction_ratio", "admissible", "cop_in_sole_m"):
+            np.testing.assert_array_equal(getattr(one, field), getattr(ref, field), err_msg=f"{field}, share {share}")

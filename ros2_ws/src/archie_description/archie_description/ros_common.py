@@ -27,19 +27,26 @@ import numpy as np
 STREAM_DEPTH = 2000
 
 
-def stream_qos():
-    """Recorded / lock-stepped streams: reliable, volatile, keep_last STREAM_DEPTH (docs/interfaces.md)."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                      history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH)
+# The control nodes' own subscriptions keep less: a node that falls behind (realtime mode)
+# should not work through seconds of stale ticks. Depth does not take part in QoS matching.
+READER_DEPTH, CLOCK_READER_DEPTH = 100, 10
 
 
-def clock_qos():
-    """/clock: reliable, volatile, keep_last STREAM_DEPTH (rclpy's time source subscribes best
-    effort, depth 1; the recorder reliably)."""
+def stream_qos(reader: bool = False):
+    """Recorded / lock-stepped streams: reliable, volatile, keep_last STREAM_DEPTH for the
+    publishers, READER_DEPTH for a control node's subscription (docs/interfaces.md)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                      history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH)
+                      history=HistoryPolicy.KEEP_LAST, depth=READER_DEPTH if reader else STREAM_DEPTH)
+
+
+def clock_qos(reader: bool = False):
+    """/clock: reliable, volatile, keep_last STREAM_DEPTH for the publisher (the recorder reads
+    it reliably), CLOCK_READER_DEPTH for a node's subscription (rclpy's time source subscribes
+    best effort, depth 1)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                      history=HistoryPolicy.KEEP_LAST, depth=CLOCK_READER_DEPTH if reader else STREAM_DEPTH)
 
 
 def latched_qos():
@@ -260,12 +267,13 @@ def spin_node(factory: Callable[[], Any], args=None) -> int:
             raise SystemExit(2) from None
         executor.add_node(node)
         from rclpy.task import Future
-        node._archie_spin_until = until = Future()  # end_spin completes it
         # The executor runs callbacks until the node ends the run (end_spin) or for at most
         # 0.1 s: then Python signal handlers (SIGTERM, the recorder's SIGINT) that arrived
         # while no callback ran get their turn, and exit_code is checked. Not spin_once per
-        # callback: the Python loop around it cost the recorder 16 % of its CPU.
+        # callback: the Python loop around it cost the recorder 16 % of its CPU. A new future
+        # per slice: the SingleThreadedExecutor adds a done-callback to it per call.
         while rclpy.ok() and getattr(node, "exit_code", None) is None:
+            node._archie_spin_until = until = Future()  # end_spin completes it
             executor.spin_until_future_complete(until, timeout_sec=0.1)
         code = int(getattr(node, "exit_code", None) or 0)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -75,12 +75,23 @@ def _rectangle_margin_one(x: float, y: float, length_m: float, width_m: float) -
     if not (math.isfinite(x) and math.isfinite(y)):
         return -math.inf
     qx, qy = abs(x) - length_m / 2, abs(y) - width_m / 2
-    return -(math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0))
+    ox, oy = max(qx, 0.0), max(qy, 0.0)
+    return -(math.sqrt(ox * ox + oy * oy) + min(max(qx, qy), 0.0))
+
+
+def _min_nan(a: float, b: float) -> float:
+    """np.minimum for two floats: NaN if either is NaN (Python's min depends on the order)."""
+    return a if a != a or (b == b and a <= b) else b
+
+
+def _max_nan(a: float, b: float) -> float:
+    """np.maximum for two floats: NaN if either is NaN."""
+    return a if a != a or (b == b and a >= b) else b
 
 
 def _friction_ratio_one(w) -> float:
     """admissibility.friction_ratio for one wrench (list of 6 floats)."""
-    ft, fn = math.hypot(w[0], w[1]), w[2]
+    ft, fn = math.sqrt(w[0] * w[0] + w[1] * w[1]), w[2]  # as np.linalg.norm: inf with NaN is NaN
     return ft / fn if fn > 0 else (math.inf if ft > 0 else 0.0)
 
 
@@ -214,11 +225,11 @@ class InverseDynamics:
         other_loaded = double and share < 1.0
         root_loaded = not double or share > 0.0
         fn_root, fn_other = w_root[2], w_other[2]
-        min_fn = min(fn_root if root_loaded else math.inf, fn_other if other_loaded else math.inf)
+        min_fn = _min_nan(fn_root if root_loaded else math.inf, fn_other if other_loaded else math.inf)
         if not math.isfinite(min_fn):
             min_fn = fn_root + fn_other
-        friction = max(_friction_ratio_one(w_root) if root_loaded else 0.0,
-                       _friction_ratio_one(w_other) if other_loaded else 0.0)
+        friction = _max_nan(_friction_ratio_one(w_root) if root_loaded else 0.0,
+                            _friction_ratio_one(w_other) if other_loaded else 0.0)
         admissible = min_fn > 0 and margin >= 0 and friction <= self.mu
         zmp, frame, root_in_world = out["zmp"], "root_sole", np.eye(4)[None]
         if pelvis_in_world is not None:

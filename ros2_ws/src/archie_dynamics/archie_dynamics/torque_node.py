@@ -33,7 +33,7 @@ from .pairing import ReferenceBuffer
 from .params import PARAMETERS, validate
 from .solver import PHASES, InverseDynamics
 
-STREAM_QOS = stream_qos()
+STREAM_QOS, READER_QOS = stream_qos(), stream_qos(reader=True)
 
 
 def pose_to_matrix(pose) -> np.ndarray:
@@ -84,9 +84,9 @@ class TorqueNode(Node):
                            for leg in ("left", "right")}
         self.pub_zmp = lean_publisher(self, PointStamped, "/dynamics/zmp", STREAM_QOS)
         self.pub_diag = lean_publisher(self, DiagnosticArray, "/dynamics/admissibility", STREAM_QOS)
-        subs = [lean_subscription(self, JointTrajectory, "/gait/joint_trajectory", self.on_trajectory, STREAM_QOS),
-                lean_subscription(self, Header, "/gait/support_phase", self.on_phase, STREAM_QOS),
-                lean_subscription(self, PoseStamped, "/gait/pelvis_reference", self.on_pelvis, STREAM_QOS)]
+        subs = [lean_subscription(self, JointTrajectory, "/gait/joint_trajectory", self.on_trajectory, READER_QOS),
+                lean_subscription(self, Header, "/gait/support_phase", self.on_phase, READER_QOS),
+                lean_subscription(self, PoseStamped, "/gait/pelvis_reference", self.on_pelvis, READER_QOS)]
         self.match_watch = MatchWatch(self, [self.pub_cmd, *self.pub_wrench.values(), self.pub_zmp, self.pub_diag, *subs])
         self.get_logger().info(
             f"torque_node ready: mu={self.cfg.friction_coefficient}, split={self.cfg.distribution_method}, "

@@ -116,7 +116,8 @@ def _make_node():
     from .planner import plan_walk
     from .stream import ReferenceStream
 
-    stream_qos, latched_qos, clock_qos = ros_common.stream_qos(), ros_common.latched_qos(), ros_common.clock_qos()
+    stream_qos, latched_qos = ros_common.stream_qos(), ros_common.latched_qos()
+    clock_reader_qos = ros_common.clock_qos(reader=True)
 
     class GaitNode(Node):
         def __init__(self):
@@ -155,7 +156,7 @@ def _make_node():
             self._last_clock_ns = None
             self.resent = 0
             if self.sim_time:
-                lean_subscription(self, Clock, "/clock", self._on_clock, clock_qos)
+                lean_subscription(self, Clock, "/clock", self._on_clock, clock_reader_qos)
             else:
                 self.create_timer(dt_ns * 1e-9, lambda: self._on_time(self.get_clock().now().nanoseconds))
             self.get_logger().info(

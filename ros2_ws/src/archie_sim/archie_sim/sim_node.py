@@ -90,7 +90,8 @@ class SimNode(Node):
         self.pub_urdf = pub(String, "/robot_description", LATCHED_QOS)
         self.out = msgs.MeasurementMessages(self.model.joint_names)
         self.pub_urdf.publish(String(data=self.core.urdf_text))
-        self.sub_cmd = lean_subscription(self, JointState, "/archie/joint_command", self.on_command, STREAM_QOS)
+        self.sub_cmd = lean_subscription(self, JointState, "/archie/joint_command", self.on_command,
+                                         stream_qos(reader=True))
         self.match_watch = MatchWatch(self, [self.sub_cmd, self.pub_clock, self.pub_js, *self.pub_wrench.values(),
                                              self.pub_zmp, self.pub_odom, self.pub_status])
 

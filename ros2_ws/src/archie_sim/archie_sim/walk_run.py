@@ -105,6 +105,7 @@ class Processes:
 
     def __init__(self, env: dict, log_dir: Path, sched: int | None = None):
         self.env, self.log_dir, self.procs, self.sched = env, log_dir, {}, sched
+        self.sched_refused: list[str] = []  # processes that kept another policy
 
     def start(self, name: str, exe: str, params_file: Path) -> subprocess.Popen:
         """Start console script `exe` of the venv with its parameter file."""
@@ -119,6 +120,7 @@ class Processes:
         if policy is not None and _policy_of(proc.pid) not in (policy, None):
             print(f"[archie_walk] {name}: could not set scheduling policy {policy}; runs with "
                   f"{_policy_of(proc.pid)}", file=sys.stderr)
+            self.sched_refused.append(name)
         self.procs[name] = (proc, log)
         return proc
 
@@ -296,7 +298,8 @@ def main(argv=None) -> int:
     # its start-up): where the pipeline's time goes, beside the real-time factor
     summary["cpu_s_during_walk"] = cpu_walk
     summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
-                    "sim_exit_code": sim_code, "time_mode": a.time_mode, "sched": a.sched, "step_lengths_m": list(lengths)})
+                    "sim_exit_code": sim_code, "time_mode": a.time_mode,
+                    "sched": a.sched if not procs.sched_refused else f"{a.sched} (refused: {', '.join(procs.sched_refused)})", "step_lengths_m": list(lengths)})
     summary["live"] = json.loads(live_path.read_text()) if live_path.exists() else None
     # The bag must hold every tick the simulator stepped (no data silently lost).
     ticks = ((summary["live"] or {}).get("status") or {}).get("ticks")
