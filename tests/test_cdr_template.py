@@ -54,30 +54,71 @@ def test_stamped_kinds_equal_rclpy_messages():
     assert (p.point.x, p.point.y, p.point.z) == (-0.5, math.inf, 1e-300)
 
 
-def test_node_templates_decode_to_the_messages_the_nodes_used_to_build():
-    """The sim's eight per-tick messages: template bytes == the message filled the rclpy way."""
+def test_sim_measurements_decode_to_the_expected_messages():
+    """The sim's eight per-tick messages, against messages built here field by field."""
     from types import SimpleNamespace as NS
 
+    from geometry_msgs.msg import PointStamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
     from scipy.spatial.transform import Rotation
+    from sensor_msgs.msg import JointState
 
     from archie_sim.sim_messages import MeasurementMessages
     rng = np.random.default_rng(1)
+    rot = Rotation.from_rotvec([0.1, 0.2, 0.3])
     m = NS(time_ns=12_345_678_901, q_rad=rng.normal(size=10), qd_rad_s=rng.normal(size=10),
            tau_applied_nm=rng.normal(size=10),
            foot_wrench_contact={"left": rng.normal(size=6), "right": rng.normal(size=6)},
            foot_wrench_ankle={"left": rng.normal(size=6), "right": rng.normal(size=6)},
            zmp_in_world_m=rng.normal(size=3), pelvis_pos_in_world_m=rng.normal(size=3),
-           pelvis_rot_in_world=Rotation.from_rotvec([0.1, 0.2, 0.3]).as_matrix(),
+           pelvis_rot_in_world=rot.as_matrix(),
            pelvis_lin_vel_in_world_m_s=rng.normal(size=3), pelvis_ang_vel_in_world_rad_s=rng.normal(size=3))
-    mm = MeasurementMessages(NAMES)
-    encoded = mm.encode(m)
-    mm.fill(m)
-    built = {"/clock": mm.clock, "/joint_states": mm.joint_states, **mm.wrenches, "/sim/zmp": mm.zmp,
-             "/sim/pelvis_odometry": mm.odometry}
-    assert list(encoded) == list(built)  # /clock first: it releases the next command
-    for topic, msg in built.items():
-        assert deserialize_message(encoded[topic], type(msg)) == msg, topic
+    encoded = MeasurementMessages(NAMES).encode(m)
+    assert tuple(encoded) == MeasurementMessages.TOPICS and next(iter(encoded)) == "/clock"
+
+    def stamped(msg, frame_id):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 345_678_901
+        msg.header.frame_id = frame_id
+        return msg
+
+    clock = Clock()
+    clock.clock.sec, clock.clock.nanosec = 12, 345_678_901
+    expected = {"/clock": clock,
+                "/joint_states": stamped(JointState(name=NAMES, position=m.q_rad.tolist(), velocity=m.qd_rad_s.tolist(),
+                                                    effort=m.tau_applied_nm.tolist()), "")}
+    for leg in ("left", "right"):
+        for kind, w in (("foot", m.foot_wrench_contact[leg]), ("ankle", m.foot_wrench_ankle[leg])):
+            msg = stamped(WrenchStamped(), f"{leg}_sole")
+            f, t = msg.wrench.force, msg.wrench.torque
+            f.x, f.y, f.z, t.x, t.y, t.z = w.tolist()
+            expected[f"/sim/{leg}_{kind}_wrench"] = msg
+    zmp = stamped(PointStamped(), "world")
+    zmp.point.x, zmp.point.y, zmp.point.z = m.zmp_in_world_m.tolist()
+    expected["/sim/zmp"] = zmp
+    odo = stamped(Odometry(), "world")
+    odo.child_frame_id = "pelvis"
+    p, o = odo.pose.pose.position, odo.pose.pose.orientation
+    p.x, p.y, p.z = m.pelvis_pos_in_world_m.tolist()
+    o.x, o.y, o.z, o.w = rot.as_quat().tolist()  # scipy: x, y, z, w
+    lin, ang = odo.twist.twist.linear, odo.twist.twist.angular  # child frame: pelvis axes
+    lin.x, lin.y, lin.z = (rot.inv().apply(m.pelvis_lin_vel_in_world_m_s)).tolist()
+    ang.x, ang.y, ang.z = (rot.inv().apply(m.pelvis_ang_vel_in_world_rad_s)).tolist()
+    expected["/sim/pelvis_odometry"] = odo
+    assert set(encoded) == set(expected)
+    for topic, msg in expected.items():
+        got = deserialize_message(encoded[topic], type(msg))
         STORE.deserialize_cdr(encoded[topic], _typename(type(msg)))
+        if topic == "/sim/pelvis_odometry":  # the quaternion's sign is free; compare the rotation
+            q_got = [got.pose.pose.orientation.x, got.pose.pose.orientation.y, got.pose.pose.orientation.z,
+                     got.pose.pose.orientation.w]
+            assert abs(abs(np.dot(q_got, rot.as_quat())) - 1.0) < 1e-12
+            got.pose.pose.orientation = msg.pose.pose.orientation
+            np.testing.assert_allclose([got.twist.twist.linear.x, got.twist.twist.linear.y, got.twist.twist.linear.z,
+                                        got.twist.twist.angular.x, got.twist.twist.angular.y, got.twist.twist.angular.z],
+                                       [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z], rtol=0, atol=1e-12)
+            got.twist = msg.twist
+        assert got == msg, topic
 
 
 def test_gait_templates():

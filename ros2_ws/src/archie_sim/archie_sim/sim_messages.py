@@ -11,10 +11,8 @@ import math
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PointStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 
 from archie_description.model import LEGS
 
@@ -30,42 +28,32 @@ def clock_msg(time_ns: int) -> Clock:
 
 
 class MeasurementMessages:
-    """The messages of one tick: `fill` writes a SimMeasurement into pre-built rclpy messages
-    (`joint_states`, `wrenches[topic]`, `zmp`, `odometry`, `clock`); `encode` gives the same
-    messages serialized, {topic: CDR bytes}, written into templates (archie_description.
-    cdr_template: no Python -> C conversion per publish). Covariances stay zero (unknown)."""
+    """The measurement messages of one tick, serialized (`encode`: {topic: CDR bytes}) into
+    templates (archie_description.cdr_template: no Python -> C conversion per publish).
+    Covariances stay zero (unknown)."""
+
+    TOPICS = ("/clock", "/joint_states", *(f"/sim/{leg}_{kind}_wrench" for leg in LEGS for kind in ("foot", "ankle")),
+              "/sim/zmp", "/sim/pelvis_odometry")
 
     def __init__(self, joint_names):
         from archie_description import cdr_template as cdr
 
-        n = len(joint_names)
-        self.joint_states = JointState()
-        self.joint_states.name = list(joint_names)
-        self.joint_states.position = self.joint_states.velocity = self.joint_states.effort = [0.0] * n
-        self.wrenches = {}
-        for leg in LEGS:
-            for kind in ("foot", "ankle"):
-                w = WrenchStamped()
-                w.header.frame_id = f"{leg}_sole"
-                self.wrenches[f"/sim/{leg}_{kind}_wrench"] = w
-        self.zmp = PointStamped()
-        self.zmp.header.frame_id = "world"
-        self.odometry = Odometry()
-        self.odometry.header.frame_id = "world"
-        self.odometry.child_frame_id = "pelvis"
-        self.clock = Clock()
+        odometry = Odometry()
+        odometry.header.frame_id = "world"
+        odometry.child_frame_id = "pelvis"
         self._cdr = {
-            "/clock": cdr.CdrTemplate(self.clock, [], stamp_field="clock"),
+            "/clock": cdr.CdrTemplate(Clock(), [], stamp_field="clock"),
             "/joint_states": cdr.joint_state_template(joint_names),
-            **{topic: cdr.wrench_stamped_template(w.header.frame_id) for topic, w in self.wrenches.items()},
+            **{f"/sim/{leg}_{kind}_wrench": cdr.wrench_stamped_template(f"{leg}_sole")
+               for leg in LEGS for kind in ("foot", "ankle")},
             "/sim/zmp": cdr.point_stamped_template("world"),
-            "/sim/pelvis_odometry": cdr.CdrTemplate(self.odometry, [
+            "/sim/pelvis_odometry": cdr.CdrTemplate(odometry, [
                 *(f"pose.pose.position.{c}" for c in "xyz"), *(f"pose.pose.orientation.{c}" for c in "xyzw"),
                 *(f"twist.twist.linear.{c}" for c in "xyz"), *(f"twist.twist.angular.{c}" for c in "xyz")]),
         }
 
     def encode(self, m) -> dict[str, bytes]:
-        """{topic: serialized message} of SimMeasurement `m`, /clock first."""
+        """{topic: serialized message} of SimMeasurement `m`, /clock first (as TOPICS)."""
         t, cdr = m.time_ns, self._cdr
         out = {"/clock": cdr["/clock"].encode(t),
                "/joint_states": cdr["/joint_states"].encode(
@@ -78,22 +66,6 @@ class MeasurementMessages:
         out["/sim/pelvis_odometry"] = cdr["/sim/pelvis_odometry"].encode(t, _odometry_values(m))
         return out
 
-    def fill(self, m) -> None:
-        t = stamp(m.time_ns)
-        self.clock.clock = t
-        js = self.joint_states
-        js.header.stamp = t
-        js.position = m.q_rad.tolist()
-        js.velocity = m.qd_rad_s.tolist()
-        js.effort = m.tau_applied_nm.tolist()
-        for leg in LEGS:
-            _fill_wrench(self.wrenches[f"/sim/{leg}_foot_wrench"], m.foot_wrench_contact[leg], t)
-            _fill_wrench(self.wrenches[f"/sim/{leg}_ankle_wrench"], m.foot_wrench_ankle[leg], t)
-        self.zmp.header.stamp = t
-        p = self.zmp.point
-        p.x, p.y, p.z = (float(v) for v in m.zmp_in_world_m)
-        _fill_odometry(self.odometry, m, t)
-
 
 def _odometry_values(m) -> list[float]:
     """Pelvis position (world, m), orientation (x, y, z, w), linear (m/s) and angular (rad/s)
@@ -101,20 +73,6 @@ def _odometry_values(m) -> list[float]:
     r = m.pelvis_rot_in_world
     return np.concatenate([m.pelvis_pos_in_world_m, quat_xyzw_from_rot(r), r.T @ m.pelvis_lin_vel_in_world_m_s,
                            r.T @ m.pelvis_ang_vel_in_world_rad_s]).tolist()
-
-
-def _fill_wrench(msg: WrenchStamped, w: np.ndarray, t: Time) -> None:
-    msg.header.stamp = t
-    f, tq = msg.wrench.force, msg.wrench.torque
-    f.x, f.y, f.z, tq.x, tq.y, tq.z = (float(v) for v in w)
-
-
-def _fill_odometry(msg: Odometry, m, t: Time) -> None:
-    msg.header.stamp = t
-    v = _odometry_values(m)
-    pos, o = msg.pose.pose.position, msg.pose.pose.orientation
-    tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
-    pos.x, pos.y, pos.z, o.x, o.y, o.z, o.w, tl.x, tl.y, tl.z, ta.x, ta.y, ta.z = v
 
 
 def status_msg(t: Time, level: int, message: str, values: dict) -> DiagnosticArray:
