@@ -2,8 +2,8 @@
 
 - `declare_from_spec`: declare parameters with descriptions and defaults, typed like the defaults.
 - `reorder_joints`: validate a (names, values) pair against the model joint order.
-- `spin_node`, `make_executor`: init, spin (rclpy's EventsExecutor where available), clean
-  shutdown on SIGINT/SIGTERM or when the node sets `exit_code`.
+- `spin_node`, `make_executor`, `end_spin`: init, spin (rclpy's EventsExecutor where
+  available), clean shutdown on SIGINT/SIGTERM or when the node calls `end_spin`.
 - `stream_qos`, `clock_qos`, `latched_qos`: the QoS of docs/interfaces.md, defined once.
 - `lean_publisher`, `lean_subscription`, `MatchWatch`: per-tick endpoints without rclpy's
   default QoS-event handlers (each adds a waitable that every executor wait rebuilds: a large
@@ -32,21 +32,23 @@ STREAM_DEPTH = 2000
 READER_DEPTH, CLOCK_READER_DEPTH = 100, 10
 
 
+def _reliable_volatile(depth: int):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                      history=HistoryPolicy.KEEP_LAST, depth=depth)
+
+
 def stream_qos(reader: bool = False):
     """Recorded / lock-stepped streams: reliable, volatile, keep_last STREAM_DEPTH for the
     publishers, READER_DEPTH for a control node's subscription (docs/interfaces.md)."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                      history=HistoryPolicy.KEEP_LAST, depth=READER_DEPTH if reader else STREAM_DEPTH)
+    return _reliable_volatile(READER_DEPTH if reader else STREAM_DEPTH)
 
 
 def clock_qos(reader: bool = False):
-    """/clock: reliable, volatile, keep_last STREAM_DEPTH for the publisher (the recorder reads
-    it reliably), CLOCK_READER_DEPTH for a node's subscription (rclpy's time source subscribes
-    best effort, depth 1)."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                      history=HistoryPolicy.KEEP_LAST, depth=CLOCK_READER_DEPTH if reader else STREAM_DEPTH)
+    """/clock: as stream_qos for the publisher (the recorder reads it reliably),
+    CLOCK_READER_DEPTH for a node's subscription (rclpy's time source subscribes best effort,
+    depth 1)."""
+    return _reliable_volatile(CLOCK_READER_DEPTH if reader else STREAM_DEPTH)
 
 
 def latched_qos():

@@ -7,6 +7,8 @@ zmp_margin_m is the signed distance of the ZMP to the polygon boundary: positive
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -64,3 +66,18 @@ def friction_ratio(wrench_in_sole: np.ndarray) -> np.ndarray:
     ft = np.linalg.norm(wrench_in_sole[:, :2], axis=1)
     fn = wrench_in_sole[:, 2]
     return np.where(fn > 0, ft / np.where(fn > 0, fn, 1.0), np.where(ft > 0, np.inf, 0.0))
+
+
+def rectangle_margin_one(x: float, y: float, length_m: float, width_m: float) -> float:
+    """rectangle_margin for one point (plain floats: cheaper than numpy for one sample)."""
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return -math.inf
+    qx, qy = abs(x) - length_m / 2, abs(y) - width_m / 2
+    ox, oy = max(qx, 0.0), max(qy, 0.0)
+    return -(math.sqrt(ox * ox + oy * oy) + min(max(qx, qy), 0.0))
+
+
+def friction_ratio_one(w) -> float:
+    """friction_ratio for one wrench (list of 6 floats)."""
+    ft, fn = math.sqrt(w[0] * w[0] + w[1] * w[1]), w[2]  # as np.linalg.norm: inf with NaN is NaN
+    return ft / fn if fn > 0 else (math.inf if ft > 0 else 0.0)

@@ -62,6 +62,12 @@ def zmp_on_ground(wrench: np.ndarray) -> np.ndarray:
     return p
 
 
+def zmp_on_ground_one(w) -> list[float]:
+    """zmp_on_ground for one wrench (list of 6 floats; plain floats for one sample)."""
+    fz = w[2]
+    return [-w[4] / fz, w[3] / fz, 0.0] if fz > EPS_FORCE_N else [math.nan] * 3
+
+
 def _outside_distance(point_local: np.ndarray, half: np.ndarray) -> np.ndarray:
     """Distance (N,) from points (N,2, sole axes, from the sole centre) to the sole, 0 inside."""
     return np.linalg.norm(np.maximum(np.abs(point_local) - half, 0.0), axis=1)

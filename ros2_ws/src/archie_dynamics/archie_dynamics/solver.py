@@ -16,7 +16,8 @@ from archie_description.model import ArchieModel
 
 from . import admissibility as adm
 from .chain import STANCES, build_chain
-from .contact import EPS_FORCE_N, split_double_support, split_double_support_one, wrench_to_parent, zmp_on_ground
+from .contact import (split_double_support, split_double_support_one, wrench_to_parent, zmp_on_ground,
+                      zmp_on_ground_one)
 from .newton_euler import backward, forward, ground_wrench_on_stance_sole
 from .recursion_scalar import ScalarChain, frame_arrays
 
@@ -64,21 +65,6 @@ def _homogeneous(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
     return t
 
 
-def _cop_one(w) -> list[float]:
-    """contact.zmp_on_ground for one wrench (list of 6 floats)."""
-    fz = w[2]
-    return [-w[4] / fz, w[3] / fz, 0.0] if fz > EPS_FORCE_N else [math.nan] * 3
-
-
-def _rectangle_margin_one(x: float, y: float, length_m: float, width_m: float) -> float:
-    """admissibility.rectangle_margin for one point."""
-    if not (math.isfinite(x) and math.isfinite(y)):
-        return -math.inf
-    qx, qy = abs(x) - length_m / 2, abs(y) - width_m / 2
-    ox, oy = max(qx, 0.0), max(qy, 0.0)
-    return -(math.sqrt(ox * ox + oy * oy) + min(max(qx, qy), 0.0))
-
-
 def _min_nan(a: float, b: float) -> float:
     """np.minimum for two floats: NaN if either is NaN (Python's min depends on the order)."""
     return a if a != a or (b == b and a <= b) else b
@@ -87,12 +73,6 @@ def _min_nan(a: float, b: float) -> float:
 def _max_nan(a: float, b: float) -> float:
     """np.maximum for two floats: NaN if either is NaN."""
     return a if a != a or (b == b and a >= b) else b
-
-
-def _friction_ratio_one(w) -> float:
-    """admissibility.friction_ratio for one wrench (list of 6 floats)."""
-    ft, fn = math.sqrt(w[0] * w[0] + w[1] * w[1]), w[2]  # as np.linalg.norm: inf with NaN is NaN
-    return ft / fn if fn > 0 else (math.inf if ft > 0 else 0.0)
 
 
 class InverseDynamics:
@@ -213,7 +193,7 @@ class InverseDynamics:
         wrench, share = out["wrench"][0], float(out["share"][0])
         ri = LEG_INDEX[roots[0]]
         w_root, w_other = wrench[ri].tolist(), wrench[1 - ri].tolist()
-        cop = np.array([[_cop_one(wrench[k].tolist()) for k in range(2)]])
+        cop = np.array([[zmp_on_ground_one(wrench[k].tolist()) for k in range(2)]])
         length, width = self.sole
         zmp_root = out["zmp"][0].tolist()
         if double:
@@ -221,15 +201,15 @@ class InverseDynamics:
                                        np.stack([np.zeros(3), out["other"][0, :3, 3]]), length, width)
             margin = adm.signed_distance_to_polygon(out["zmp"][0, :2], adm.convex_hull(corners.reshape(-1, 2)))
         else:
-            margin = _rectangle_margin_one(zmp_root[0], zmp_root[1], length, width)
+            margin = adm.rectangle_margin_one(zmp_root[0], zmp_root[1], length, width)
         other_loaded = double and share < 1.0
         root_loaded = not double or share > 0.0
         fn_root, fn_other = w_root[2], w_other[2]
         min_fn = _min_nan(fn_root if root_loaded else math.inf, fn_other if other_loaded else math.inf)
         if not math.isfinite(min_fn):
             min_fn = fn_root + fn_other
-        friction = _max_nan(_friction_ratio_one(w_root) if root_loaded else 0.0,
-                            _friction_ratio_one(w_other) if other_loaded else 0.0)
+        friction = _max_nan(adm.friction_ratio_one(w_root) if root_loaded else 0.0,
+                            adm.friction_ratio_one(w_other) if other_loaded else 0.0)
         admissible = min_fn > 0 and margin >= 0 and friction <= self.mu
         zmp, frame, root_in_world = out["zmp"], "root_sole", np.eye(4)[None]
         if pelvis_in_world is not None:

@@ -42,6 +42,7 @@ from .sim_core import SimCore
 EXIT_OK, EXIT_BAD_PARAMS, EXIT_FELL, EXIT_LOCKSTEP_TIMEOUT = 0, 2, 3, 4
 
 STREAM_QOS, CLOCK_QOS, LATCHED_QOS = stream_qos(), clock_qos(), latched_qos()
+COMMAND_QOS = stream_qos(reader=True)
 
 NODE_SPEC = [
     ("time_mode", "lockstep", "lockstep (advance a tick when its command arrived) or realtime (wall-clock paced)"),
@@ -90,8 +91,7 @@ class SimNode(Node):
         self.pub_urdf = pub(String, "/robot_description", LATCHED_QOS)
         self.out = msgs.MeasurementMessages(self.model.joint_names)
         self.pub_urdf.publish(String(data=self.core.urdf_text))
-        self.sub_cmd = lean_subscription(self, JointState, "/archie/joint_command", self.on_command,
-                                         stream_qos(reader=True))
+        self.sub_cmd = lean_subscription(self, JointState, "/archie/joint_command", self.on_command, COMMAND_QOS)
         self.match_watch = MatchWatch(self, [self.sub_cmd, self.pub_clock, self.pub_js, *self.pub_wrench.values(),
                                              self.pub_zmp, self.pub_odom, self.pub_status])
 
@@ -299,7 +299,7 @@ class SimNode(Node):
 
     def _finish(self, code: int, message: str) -> None:
         """Final /sim/status, wait until subscribers acknowledged, then end the process with
-        `code` (spin_node stops at `exit_code`)."""
+        `code` (end_spin)."""
         self.finished = True
         log = self.get_logger().info if code == EXIT_OK else self.get_logger().error
         log(f"{message} (exit {code}); real-time factor {self.real_time_factor():.3g}, missed {self.missed}, "
