@@ -232,6 +232,11 @@ def main(argv=None) -> int:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(a.domain_id if a.domain_id is not None else random.randint(1, 100))
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    # Fast DDS over UDP loopback, not shared memory: a reader that falls behind (the recorder
+    # stopped 0.5-1.5 s mid-walk) gets what it missed re-sent from the writers' history over
+    # UDP, while over shared memory the writer's 512 KB segment is overwritten and those
+    # samples are lost for good (measured; CPU within the noise of the default transports).
+    env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     env.setdefault("ROS_LOG_DIR", str(run / "logs" / "ros"))
     env["PYTHONUNBUFFERED"] = "1"
 
