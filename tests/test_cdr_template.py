@@ -162,3 +162,13 @@ def test_unlocatable_field_is_refused():
     from geometry_msgs.msg import PointStamped
     with pytest.raises(AttributeError):
         cdr.CdrTemplate(PointStamped(), ["point.w"])
+
+
+def test_byte_fields_and_nested_strings():
+    """A DiagnosticArray (IDL `byte` level, nested string arrays) serializes and decodes."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    status = DiagnosticStatus(level=DiagnosticStatus.WARN, name="n", hardware_id="archie", message="m",
+                              values=[KeyValue(key="k", value="v"), KeyValue(key="k2", value="v2")])
+    msg = _decode(cdr.CdrTemplate(DiagnosticArray(status=[status]), []), DiagnosticArray, 42)
+    assert msg.header.stamp.nanosec == 42 and msg.status[0].level == DiagnosticStatus.WARN
+    assert [(v.key, v.value) for v in msg.status[0].values] == [("k", "v"), ("k2", "v2")]

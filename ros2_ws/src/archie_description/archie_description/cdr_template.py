@@ -65,6 +65,8 @@ def _value(v):
         return [_to_rosbags(x)[0] for x in v]
     if isinstance(v, (list, tuple)):
         return list(v)
+    if isinstance(v, bytes) and len(v) == 1:  # an IDL `byte` (DiagnosticStatus.level): rosbags wants an int
+        return v[0]
     return v
 
 
