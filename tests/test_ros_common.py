@@ -70,6 +70,13 @@ def test_reorder_joints_validates():
         reorder_joints(["a", "b"], [1.0, float("nan")], ["a", "b"])
     with pytest.raises(ValueError, match="duplicate"):
         reorder_joints(["a", "a"], [1.0, 1.0], ["a", "b"])
+    # names already in model order (the fast path) are checked the same way
+    import array
+    assert reorder_joints(["a", "b"], array.array("d", [1.0, 2.0]), ["a", "b"]).tolist() == [1.0, 2.0]
+    with pytest.raises(ValueError, match="non-finite value for \\['b'\\]"):
+        reorder_joints(["a", "b"], [1.0, float("inf")], ["a", "b"])
+    with pytest.raises(ValueError, match="1 values for 2"):
+        reorder_joints(["a", "b"], [1.0], ["a", "b"])
 
 
 _EXIT_NODE = """

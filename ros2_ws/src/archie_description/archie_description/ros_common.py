@@ -179,6 +179,8 @@ def reorder_joints(names: Sequence[str], values: Sequence[float], expected: Sequ
     names = list(names)
     if len(values) != len(names):
         raise ValueError(f"{field}: {len(values)} values for {len(names)} joint names")
+    if names == list(expected):  # already in model order (every Archie node sends it so): no lookup
+        return _finite(np.array(values, dtype=float), expected, field)
     if len(set(names)) != len(names):
         raise ValueError(f"duplicate joint names in {names}")
     unknown = sorted(set(names) - set(expected))
@@ -186,9 +188,12 @@ def reorder_joints(names: Sequence[str], values: Sequence[float], expected: Sequ
     if unknown or missing:
         raise ValueError(f"joint names do not match the model: unknown {unknown}, missing {missing}")
     index = {n: i for i, n in enumerate(names)}
-    out = np.array([float(values[index[n]]) for n in expected])
-    if not np.all(np.isfinite(out)):
-        bad = [n for n, v in zip(expected, out) if not math.isfinite(v)]
+    return _finite(np.array([float(values[index[n]]) for n in expected]), expected, field)
+
+
+def _finite(out: np.ndarray, names: Sequence[str], field: str) -> np.ndarray:
+    if not np.isfinite(out).all():
+        bad = [n for n, v in zip(names, out) if not math.isfinite(v)]
         raise ValueError(f"{field}: non-finite value for {bad}")
     return out
 
