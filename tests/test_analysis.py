@@ -176,3 +176,22 @@ def test_a_flat_unloaded_foot_supports_a_lifted_one_does_not():
     hull = convex_hull(np.concatenate(feet))
     assert signed_margin(np.array([0.014, 0.025]), hull) == pytest.approx(0.09 - 0.014)
     assert signed_margin(np.array([0.0, 0.13]), hull) == pytest.approx(-0.01)
+
+
+def test_streams_are_keyed_by_their_own_stamp_not_the_receive_time():
+    """A std_msgs/Header (/gait/support_phase) and a Clock carry their stamp in `stamp` / `clock`:
+    the analysis must key them by it, not by the bag (receive) time, which for the gait's
+    lookahead is ticks earlier; a re-sent tick counts once (core.stamp_counts)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from archie_sim.analysis.core import stamp_counts
+    from archie_sim.analysis.tables import Table, flatten
+    T = get_typestore(Stores.ROS2_JAZZY).types
+    tab = Table("/gait/support_phase", "std_msgs/msg/Header")
+    for stamp_ns, recv_ns in ((10, 1), (15, 1), (10, 2), (20, 3)):  # tick 10 re-sent
+        nums, texts = {}, {}
+        flatten(T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=0, nanosec=stamp_ns),
+                                         frame_id="double_support"), nums, texts)
+        tab.add(recv_ns, nums, texts)
+    assert tab.stamps_ns().tolist() == [10, 15, 10, 20]
+    assert stamp_counts({"/gait/support_phase": tab}) == {"/gait/support_phase": 3}

@@ -27,6 +27,10 @@ TAU_RMS_BOUND_NM = 0.5
 LOOKAHEAD = 3  # archie_walk's lockstep default (--lookahead-ticks)
 STREAMS_PER_TICK = ("/joint_states", "/archie/joint_command", "/gait/joint_trajectory", "/gait/support_phase",
                     "/dynamics/zmp", "/sim/left_foot_wrench", "/sim/zmp", "/sim/pelvis_odometry")
+# messages re-sent per lockstep retry (docs/interfaces.md "Lockstep"): the gait re-sends the tick
+# and its lookahead, the torque node the commands of those ticks; no other stream repeats
+RESENT_ON_RETRY = {"/gait/joint_trajectory": LOOKAHEAD + 1, "/gait/support_phase": LOOKAHEAD + 1,
+                   "/archie/joint_command": LOOKAHEAD + 1}
 
 
 def run_walk(out: Path, *args: str, timeout: float = 900) -> tuple[int, dict, str]:
@@ -73,9 +77,14 @@ def test_paper_walk_zmp_margin_and_torque_tracking(paper_walk):
 @pytest.mark.timeout(1000)
 def test_paper_walk_bag_reads_back_with_rosbags_and_mcap(paper_walk):
     out, _, s, _ = paper_walk
+    _check_bag(out / "bag", s)
+
+
+def _check_bag(bag: Path, s: dict) -> None:
+    """The bag reads back with rosbags and with the mcap reader, the same counts; every stream
+    has one message per tick, re-sent ticks only where a lockstep retry explains them."""
     from mcap.reader import make_reader
     from rosbags.highlevel import AnyReader
-    bag = out / "bag"
     with AnyReader([bag]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
         for conn, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic == "/joint_states"][:1]):
@@ -85,8 +94,17 @@ def test_paper_walk_bag_reads_back_with_rosbags_and_mcap(paper_walk):
     ticks = counts["/joint_states"]
     assert ticks == s["message_counts"]["/joint_states"]
     assert ticks >= 0.95 * s["duration_s"] * 200
+    stamps = _header_stamps(bag, (*STREAMS_PER_TICK, "/clock"))
+    # A lockstep retry (the simulator re-publishes /clock after waiting 0.5 s for a command, seen
+    # at start-up on a loaded machine) re-sends the references of that tick and its lookahead
+    # and their commands: those repeat, nothing else does.
+    retries = len(stamps["/clock"]) - len(set(stamps["/clock"]))
+    assert retries == s["lockstep_retries"]
     for topic in STREAMS_PER_TICK:  # the gait runs up to LOOKAHEAD ticks ahead of the simulator's last tick
-        assert abs(counts[topic] - ticks) <= LOOKAHEAD + 1, (topic, counts[topic], ticks)
+        distinct = len(set(stamps[topic]))
+        assert abs(distinct - ticks) <= LOOKAHEAD + 1, (topic, distinct, ticks)
+        resent = RESENT_ON_RETRY.get(topic, 0) * retries
+        assert 0 <= counts[topic] - distinct <= resent, (topic, counts[topic], distinct, retries)
     assert counts["/robot_description"] == 1
     mcap_counts: dict[str, int] = {}
     files = sorted(bag.glob("*.mcap"))
@@ -96,6 +114,18 @@ def test_paper_walk_bag_reads_back_with_rosbags_and_mcap(paper_walk):
             for _, channel, _ in make_reader(fh).iter_messages():
                 mcap_counts[channel.topic] = mcap_counts.get(channel.topic, 0) + 1
     assert mcap_counts == counts
+
+
+def _header_stamps(bag: Path, topics) -> dict[str, list[int]]:
+    """{topic: header stamp (ns) of every message} (a std_msgs/Header: its stamp; /clock: its value)."""
+    from rosbags.highlevel import AnyReader
+    out: dict[str, list[int]] = {t: [] for t in topics}
+    with AnyReader([bag]) as reader:
+        for conn, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in out]):
+            m = reader.deserialize(raw, conn.msgtype)
+            t = m.clock if conn.topic == "/clock" else m.stamp if conn.msgtype == "std_msgs/msg/Header" else m.header.stamp
+            out[conn.topic].append(t.sec * 10**9 + t.nanosec)
+    return out
 
 
 def _joint_states(bag: Path) -> list[tuple[int, tuple]]:
@@ -193,9 +223,12 @@ def _pids_with_arg(arg: str) -> list[int]:
 
 @pytest.mark.timeout(1000)
 @pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="needs Linux /proc")
-def test_a_stalled_recorder_catches_up_without_losing_messages(tmp_path):
-    """The recorder stopped (SIGSTOP) for 0.5 s mid-walk: the writers keep enough history
-    (ros_common.STREAM_DEPTH) for it to catch up, and the bag is complete."""
+@pytest.mark.parametrize("node, stop_s", [("recorder", 0.5), ("torque", 1.2)])
+def test_a_stalled_node_catches_up_without_losing_messages(tmp_path, node, stop_s):
+    """A node stopped (SIGSTOP) mid-walk. The recorder (0.5 s): the writers keep enough history
+    (ros_common.STREAM_DEPTH) for it to catch up, and the bag is complete. The torque node
+    (1.2 s): the simulator waits, re-publishes /clock (lockstep retries), the gait re-sends, and
+    the walk goes on; the bag is complete and its repeats are those of the retries."""
     import os
     import signal
     import time
@@ -211,10 +244,10 @@ def test_a_stalled_recorder_catches_up_without_losing_messages(tmp_path):
             assert walk.poll() is None and time.monotonic() < deadline, "the walk did not start"
             time.sleep(0.05)
         time.sleep(1.5)  # mid-walk (the paper's walk runs about 10 s of sim time)
-        stopped = _pids_with_arg(str(out / "params" / "recorder.yaml"))
+        stopped = _pids_with_arg(str(out / "params" / f"{node}.yaml"))
         assert len(stopped) == 1, stopped
         os.kill(stopped[0], signal.SIGSTOP)
-        time.sleep(0.5)
+        time.sleep(stop_s)
         os.kill(stopped[0], signal.SIGCONT)
         log, _ = walk.communicate(timeout=600)
     finally:
@@ -229,3 +262,7 @@ def test_a_stalled_recorder_catches_up_without_losing_messages(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert walk.returncode == 0, log[-4000:]
     assert summary["bag_missing_messages"] == {}
+    if node == "torque":
+        assert summary["lockstep_retries"] >= 1, summary["lockstep_retries"]
+        assert "lockstep retry" in (out / "logs" / "sim.log").read_text(errors="replace")
+    _check_bag(out / "bag", summary)

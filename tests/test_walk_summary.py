@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from archie_sim.bag_topics import COMMAND_PER_TICK_TOPICS, SIM_PER_TICK_TOPICS
-from archie_sim.walk_summary import format_summary_md, missing_messages
+from archie_sim.walk_summary import format_summary_md, lockstep_retries, missing_messages
 
 BASE = {"success": False, "distance_walked_m": 0.6, "min_distance_m": 0.55, "planned_distance_m": 0.6,
         "fell": False, "worst_zmp_margin_m": 0.04, "zmp_margin_bound_m": 0.02, "share_margin_above_bound": 1.0,
@@ -39,3 +39,19 @@ def test_lockstep_needs_a_reference_and_command_per_stepped_tick():
     del counts["/gait/support_phase"]
     assert missing_messages(counts, 1980, lockstep=True) == {"/archie/joint_command": 80, "/gait/support_phase": 1980}
     assert missing_messages(counts, 1980, lockstep=False) == {}
+
+
+def test_completeness_counts_distinct_stamps_and_retries_are_reported():
+    """A lockstep retry re-sends ticks: the bag then holds more messages than stamps, and a
+    re-sent tick must not hide a lost one (missing_messages takes distinct stamps)."""
+    stamps = {t: 1981 for t in SIM_PER_TICK_TOPICS} | {t: 1984 for t in COMMAND_PER_TICK_TOPICS} | {"/clock": 1981}
+    counts = {t: n + 4 for t, n in stamps.items() if t in COMMAND_PER_TICK_TOPICS}
+    counts |= {t: n for t, n in stamps.items() if t not in COMMAND_PER_TICK_TOPICS} | {"/clock": 1982}
+    assert missing_messages(stamps, 1980, lockstep=True) == {}
+    assert lockstep_retries(counts, stamps) == 1
+    stamps["/gait/support_phase"] = 1979  # one tick lost, though its message count (1983) looks complete
+    assert missing_messages(stamps, 1980, lockstep=True) == {"/gait/support_phase": 1}
+    st = {"time_mode": "lockstep", "commands_applied": 1980, "ticks": 1980, "dropped_commands": 0, "stale_commands": 0}
+    md = format_summary_md(BASE | {"message_counts": counts, "bag_missing_messages": {}, "lockstep_retries": 1,
+                                   "live": {"status": st}})
+    assert "1 lockstep retries (/clock re-published, the tick re-sent)" in md

@@ -170,6 +170,8 @@ class SimNode(Node):
                 self._finish(EXIT_LOCKSTEP_TIMEOUT, f"lockstep timeout: no command stamped "
                              f"{self.core.time_ns * 1e-9:.3f} s within {self.p['lockstep_timeout_s']} s")
             elif now - self.t_clock_sent >= self.p["clock_republish_period_s"]:
+                self.get_logger().info(f"lockstep retry: no command stamped {self.core.time_ns * 1e-9:.3f} s for "
+                                       f"{now - self.t_clock_sent:.2f} s; re-publishing /clock")
                 self.pub_clock.publish(msgs.clock_msg(self.core.time_ns))
                 self.t_clock_sent = now
 

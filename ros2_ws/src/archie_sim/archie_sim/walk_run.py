@@ -29,7 +29,7 @@ from pathlib import Path
 
 import yaml
 
-from .walk_summary import format_summary_md, missing_messages, run_summary
+from .walk_summary import format_summary_md, lockstep_retries, missing_messages, run_summary
 
 EXIT_OK, EXIT_WALK_FAILED, EXIT_BAD_OPTIONS, EXIT_PIPELINE_FAILED = 0, 1, 2, 3
 
@@ -309,8 +309,11 @@ def main(argv=None) -> int:
     # The bag must hold every tick the simulator stepped (no data silently lost).
     ticks = ((summary["live"] or {}).get("status") or {}).get("ticks")
     summary["bag_missing_messages"] = (None if ticks in (None, "") else
-                                       missing_messages(summary.get("message_counts") or {}, int(ticks),
+                                       missing_messages(summary.get("stamp_counts") or {}, int(ticks),
                                                         lockstep=a.time_mode == "lockstep"))
+    if a.time_mode == "lockstep":
+        summary["lockstep_retries"] = lockstep_retries(summary.get("message_counts") or {},
+                                                       summary.get("stamp_counts") or {})
     # Unknown (no /sim/status in the bag) counts as a fall: success must be shown, not assumed.
     ok = (summary["fell"] is False and (summary["distance_walked_m"] or 0.0) >= min_distance and sim_code == 0
           and summary["bag_missing_messages"] == {})

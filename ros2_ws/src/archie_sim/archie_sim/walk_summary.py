@@ -9,7 +9,7 @@ from .analysis import analyze_bag
 
 KEYS = ("distance_walked_m", "fell", "fall_message", "worst_zmp_margin_m", "zmp_margin_bound_m", "share_without_support",
         "share_margin_above_bound", "zmp_measured_vs_planned", "peak_torque_nm", "feedforward_vs_applied",
-        "tracking", "real_time_factor", "missed_commands", "duration_s", "message_counts")
+        "tracking", "real_time_factor", "missed_commands", "duration_s", "message_counts", "stamp_counts")
 
 
 def run_summary(bag_dir: Path, analysis_dir: Path, analysis: bool, wall_time_s: float) -> dict:
@@ -27,18 +27,25 @@ def run_summary(bag_dir: Path, analysis_dir: Path, analysis: bool, wall_time_s: 
     return summary
 
 
-def missing_messages(message_counts: dict[str, int], ticks: int, lockstep: bool) -> dict[str, int]:
-    """{topic: messages missing} in the bag of a run that stepped `ticks` ticks: the simulator
-    publishes ticks 0..ticks (ticks + 1 of each measurement topic); in lockstep each stepped tick
-    also had its references and command (at least `ticks` of each of those topics)."""
+def missing_messages(stamp_counts: dict[str, int], ticks: int, lockstep: bool) -> dict[str, int]:
+    """{topic: ticks missing} in the bag of a run that stepped `ticks` ticks, from the distinct
+    header stamps per topic (`stamp_counts`: a re-sent tick cannot hide a lost one): the
+    simulator publishes ticks 0..ticks (ticks + 1 of each measurement topic); in lockstep each
+    stepped tick also had its references and command (at least `ticks` of each of those topics)."""
     from .bag_topics import COMMAND_PER_TICK_TOPICS, SIM_PER_TICK_TOPICS
     ticks = int(ticks)
-    out = {t: ticks + 1 - message_counts.get(t, 0) for t in SIM_PER_TICK_TOPICS
-           if message_counts.get(t, 0) != ticks + 1}
+    out = {t: ticks + 1 - stamp_counts.get(t, 0) for t in SIM_PER_TICK_TOPICS
+           if stamp_counts.get(t, 0) != ticks + 1}
     if lockstep:
-        out.update({t: ticks - message_counts.get(t, 0) for t in COMMAND_PER_TICK_TOPICS
-                    if message_counts.get(t, 0) < ticks})
+        out.update({t: ticks - stamp_counts.get(t, 0) for t in COMMAND_PER_TICK_TOPICS
+                    if stamp_counts.get(t, 0) < ticks})
     return out
+
+
+def lockstep_retries(message_counts: dict[str, int], stamp_counts: dict[str, int]) -> int:
+    """/clock messages re-published for a tick already on /clock: each one is a lockstep retry
+    (the simulator waited clock_republish_period_s for a command; docs/interfaces.md)."""
+    return int(message_counts.get("/clock", 0) - stamp_counts.get("/clock", 0))
 
 
 def _bag_line(s: dict) -> str:
@@ -56,8 +63,10 @@ def _commands_line(s: dict) -> str:
         return f"- missed commands: {s.get('missed_commands')}"
     if st.get("time_mode") == "realtime":
         return f"- commands held (none arrived for the tick): {st.get('missed_commands')} of {st.get('ticks')} ticks"
+    retries = s.get("lockstep_retries")
     return (f"- commands: {st.get('commands_applied')} applied for {st.get('ticks')} ticks, "
-            f"{st.get('dropped_commands')} dropped, {st.get('stale_commands')} stale")
+            f"{st.get('dropped_commands')} dropped, {st.get('stale_commands')} stale"
+            + ("" if retries is None else f", {retries} lockstep retries (/clock re-published, the tick re-sent)"))
 
 
 def _cpu_line(s: dict) -> list[str]:

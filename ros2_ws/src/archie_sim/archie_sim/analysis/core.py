@@ -157,11 +157,10 @@ def build_run(tables, robot: PinocchioRobot, contact_force_n: float, contact_hei
     com_ref = _aligned(tables, "/gait/com_reference", stamps, tol, point_xyz)
     phase = []
     if "/gait/support_phase" in tables and tables["/gait/support_phase"].n:
-        tab = tables["/gait/support_phase"]
-        idx = match_stamps(stamps, np.asarray(tab.stamps_ns()), tol) if np.all(np.diff(tab.stamps_ns()) >= 0) else None
-        if idx is not None:
-            frames = tab.text_column("frame_id")
-            phase = [frames[i] if i >= 0 else "" for i in idx]
+        tab = tables["/gait/support_phase"]  # by header stamp, one per stamp (a re-sent tick counts once)
+        s_phase, row = unique_by_stamp(np.asarray(tab.stamps_ns()), np.arange(tab.n))
+        frames = tab.text_column("frame_id")
+        phase = [frames[int(row[i])] if i >= 0 else "" for i in match_stamps(stamps, s_phase, tol)]
 
     tau_pin, residual = recompute_torques(robot, dt_s, q, qd, pelvis_pos, pelvis_quat, wrench)
 
@@ -293,6 +292,13 @@ def summarize(run: Run, bag, status: dict, margin_bound_m: float, contact_force_
     return summary
 
 
+def stamp_counts(tables) -> dict[str, int]:
+    """{topic: distinct header stamps (/clock: distinct clock values)}: a re-sent tick (a lockstep
+    retry re-publishes /clock and re-sends the references and commands of that tick and its
+    lookahead) counts once. Topics without a header count their messages."""
+    return {t: int(len(np.unique(tab.stamps_ns()))) if tab.n else 0 for t, tab in sorted(tables.items())}
+
+
 def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, contact_force_n: float | None = None,
                 progress: bool | None = None, allow_missing: bool = False, csv: bool = True,
                 figures: bool = True, timings: dict | None = None) -> dict:
@@ -317,6 +323,7 @@ def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, c
         run = build_run(tables, robot, contact_force_n)
         status = _status(tables)
         summary = summarize(run, bag, status, margin_bound_m, contact_force_n)
+        summary["stamp_counts"] = stamp_counts(tables)
         lap("dynamics")
     summary["warnings"] = warnings
     out.mkdir(parents=True, exist_ok=True)

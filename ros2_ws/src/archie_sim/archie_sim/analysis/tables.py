@@ -65,8 +65,9 @@ class Table:
         return list(self.text.get(name, [""] * self.n))
 
     def stamps_ns(self) -> np.ndarray:
-        """header.stamp_ns if the message has a header, else bag_time_ns."""
-        for key in ("header.stamp_ns", "clock_ns"):
+        """header.stamp_ns if the message has a header (stamp_ns: it is a std_msgs/Header, as
+        /gait/support_phase; clock_ns: rosgraph_msgs/Clock), else bag_time_ns."""
+        for key in ("header.stamp_ns", "stamp_ns", "clock_ns"):
             if key in self.num:
                 return self.column(key)
         return self.column("bag_time_ns")
