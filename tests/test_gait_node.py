@@ -165,6 +165,40 @@ def test_lockstep_one_reference_per_tick_equal_to_plan(domain):
             h.close()
 
 
+def test_first_reference_waits_for_matched_subscribers(domain):
+    """start_subscribers=2: with one subscriber per topic the gait sends nothing, whatever
+    /clock says; once a second one matched, the next /clock (the lockstep simulator re-publishes
+    it) gets tick 0 and its lookahead."""
+    plan = _short_plan()
+    with NodeProcess("gait_node", _args(SHORT | {"start_subscribers": 2, "lookahead_ticks": 1}),
+                     env=ros_env(domain)) as proc:
+        h = Harness(domain)
+        second = None
+        try:
+            h.spin_until(h.connected, 30.0, f"gait_node connections (log: {proc.log()[-2000:]})")
+            msg = h.Clock()
+            for _ in range(4):
+                h.clock_pub.publish(msg)
+                t_end = time.monotonic() + 0.5
+                h.spin_until(lambda: time.monotonic() > t_end, 2.0, "0.5 s")
+            assert all(not v for v in h.got.values()), {k: len(v) for k, v in h.got.items()}
+            assert "waiting for 2 matched subscriber(s)" in proc.log()
+            second = Harness(domain)
+            h.spin_until(second.connected, 30.0, "the second subscriber")
+            deadline = time.monotonic() + 10.0  # re-published every 0.5 s, as the lockstep simulator does
+            while not all(len(v) >= 2 for v in h.got.values()):
+                assert time.monotonic() < deadline, f"no tick 0 after the second subscriber: {proc.log()[-2000:]}"
+                h.clock_pub.publish(msg)
+                t_end = time.monotonic() + 0.5
+                h.spin_until(lambda: time.monotonic() > t_end or all(len(v) >= 2 for v in h.got.values()), 2.0, "0.5 s")
+            assert {s for s, _ in h.got["traj"]} == {0, DT_NS}
+            _check_tick(h, 0, plan, 0)
+        finally:
+            h.close()
+            if second is not None:
+                second.close()
+
+
 def test_trigger_start_and_standing_before(domain):
     from std_srvs.srv import Trigger
     plan = _short_plan()

@@ -334,3 +334,29 @@ def test_start_waits_for_subscribers_of_every_measurement_topic():
         cmd.close()
         if listener_ctx is not None:
             rclpy.shutdown(context=listener_ctx)
+
+
+@pytest.mark.timeout(120)
+def test_start_waits_for_every_clock_subscriber_matched():
+    """start_clock_subscribers=2: one matched /clock reader is not enough for tick 0 (a node whose
+    reader is not matched yet would miss it); a second one starts the run from tick 0."""
+    domain = next_domain_id()
+    cmd = Commander(domain)
+    late = None
+    try:
+        with NodeProcess("sim_node", sim_args(duration_s=0.2, start_grace_s=0.1, start_wait_s=60.0,
+                                              start_clock_subscribers=2), env=ros_env(domain)) as sim:
+            time.sleep(4.0)
+            with cmd.lock:
+                assert cmd.clock_ns == [], "started with one of two /clock subscribers"
+            assert sim.proc.poll() is None, sim.log()
+            late = Commander(domain, answer=False, command_publisher=False)
+            wait_for(lambda: sim.proc.poll() is not None, 60.0, f"the run to end\n{sim.log()}")
+            assert sim.proc.returncode == 0, sim.log()[-3000:]
+            with cmd.lock, late.lock:
+                assert cmd.clock_ns[0] == 0 and late.clock_ns[0] == 0
+            assert "starting anyway" not in sim.log()
+    finally:
+        cmd.close()
+        if late is not None:
+            late.close()

@@ -21,6 +21,9 @@ PARAMS = [
     ("autostart", True, "start walking at the first tick; else wait for /gait/start (std_srvs/Trigger)"),
     ("lookahead_ticks", 0, "publish each reference this many ticks before ROS time reaches it (0..10); "
                            "1 suits a lockstep simulator, which buffers future commands; keep 0 in realtime"),
+    ("start_subscribers", 0, "under use_sim_time: the first reference waits until every per-tick topic has this "
+                             "many matched subscribers (1 = a recorder: no tick missing from its bag); a "
+                             "lockstep simulator re-publishes /clock meanwhile"),
     ("step_lengths_m", list(_D.step_lengths_m), "forward distance of each landing from the previous one (m), one per step"),
     ("n_steps", 0, "if > 0: walk n_steps steps of step_length_m instead of step_lengths_m"),
     ("step_length_m", 0.30, "step length used with n_steps (m)"),
@@ -49,6 +52,10 @@ def gait_params_from(values: dict, model) -> GaitParams:
     look = values["lookahead_ticks"]
     if isinstance(look, bool) or not isinstance(look, int) or not 0 <= look <= 10:
         raise ValueError(f"lookahead_ticks: must be an integer in [0, 10], got {look!r}")
+    for name in ("n_steps", "start_subscribers"):
+        v = values[name]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ValueError(f"{name}: must be an integer >= 0, got {v!r}")
     n_steps = values["n_steps"]
     if isinstance(n_steps, bool) or not isinstance(n_steps, int) or n_steps < 0:
         raise ValueError(f"n_steps: must be an integer >= 0, got {n_steps!r}")
@@ -56,7 +63,8 @@ def gait_params_from(values: dict, model) -> GaitParams:
     if n_steps > 0:
         lengths = (float(values["step_length_m"]),) * n_steps
     kw = {name: values[name] for name, _, _ in PARAMS
-          if name not in ("control_rate_hz", "autostart", "lookahead_ticks", "step_lengths_m", "n_steps", "step_length_m")}
+          if name not in ("control_rate_hz", "autostart", "lookahead_ticks", "start_subscribers", "step_lengths_m",
+                          "n_steps", "step_length_m")}
     params = GaitParams(step_lengths_m=lengths, control_dt_s=round(1e9 / float(rate)) * 1e-9, **kw)
     try:
         validate(params, model)
@@ -152,6 +160,9 @@ def _make_node():
             self._publish_state("standing")
             if values["autostart"]:
                 self.stream.request_start()
+            self.start_subscribers = int(values["start_subscribers"])
+            self._tick_pubs = [self.pub_traj, self.pub_js, self.pub_phase, self.pub_pelvis, self.pub_zmp, self.pub_com]
+            self._matched, self._waiting_logged = self.start_subscribers == 0, False
             self.sim_time = bool(self.get_parameter("use_sim_time").value)
             self._last_clock_ns = None
             self.resent = 0
@@ -175,8 +186,20 @@ def _make_node():
                 self.pub_state.publish(String(data=state))
                 self.get_logger().info(f"walk state: {state}")
 
+        def _subscribers_matched(self) -> bool:
+            """True once every per-tick publisher has start_subscribers matched subscriptions."""
+            if not self._matched:
+                self._matched = all(p.get_subscription_count() >= self.start_subscribers for p in self._tick_pubs)
+            return self._matched
+
         def _on_clock(self, msg):
             now_ns = stamp_to_ns(msg.clock)
+            if not self._subscribers_matched():  # nothing sent: the simulator's re-published /clock asks again
+                if not self._waiting_logged:
+                    self._waiting_logged = True
+                    self.get_logger().info(f"/clock at {now_ns * 1e-9:.3f} s: waiting for {self.start_subscribers} "
+                                           f"matched subscriber(s) of every reference topic before the first")
+                return
             if now_ns == self._last_clock_ns:
                 refs = self.stream.resend(now_ns, self.lookahead_ticks)
                 if refs:

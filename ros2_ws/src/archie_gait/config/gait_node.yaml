@@ -4,6 +4,7 @@ gait_node:
     control_rate_hz: 200.0       # tick k stamped k/control_rate_hz
     autostart: true              # else wait for /gait/start (std_srvs/Trigger)
     lookahead_ticks: 0           # publish ahead of the clock (1 for a lockstep simulator)
+    start_subscribers: 0         # sim time: first reference waits for this many matched subscribers per topic (1 = a recorder)
     step_lengths_m: [0.30, 0.30] # paper: first foot lands 30 cm ahead, second 60 cm
     n_steps: 0                   # > 0: n_steps steps of step_length_m instead of the list
     step_length_m: 0.30

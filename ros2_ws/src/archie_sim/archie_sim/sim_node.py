@@ -50,8 +50,10 @@ NODE_SPEC = [
     ("lockstep_timeout_s", 30.0, "lockstep: fail the run (exit 4) after waiting this long (wall s) for a command"),
     ("clock_republish_period_s", 0.5, "lockstep: re-publish /clock this often (wall s) while waiting"),
     ("status_period_s", 1.0, "publish /sim/status every this much sim time (s)"),
-    ("start_wait_s", 10.0, "wait up to this long (wall s) for a /clock subscriber (and, in lockstep, a "
-                           "command publisher) before tick 0"),
+    ("start_wait_s", 10.0, "wait up to this long (wall s) for start_clock_subscribers matched /clock "
+                           "subscribers (and, in lockstep, a matched command publisher) before tick 0"),
+    ("start_clock_subscribers", 1, "matched /clock subscriptions to wait for before tick 0 (the walk: 5, "
+                                   "every node's; a reader not yet matched would miss tick 0)"),
     ("start_grace_s", 0.5, "then wait this long (wall s) more for the other subscribers' discovery"),
     ("start_subscribers", 0, "before tick 0 also wait (up to start_wait_s) until every measurement topic has "
                              "this many matched subscribers (1 = a recorder: no tick missing from its bag)"),
@@ -130,9 +132,10 @@ class SimNode(Node):
         v = p["realtime_max_catchup_ticks"]
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             errs.append(f"parameter realtime_max_catchup_ticks={v!r}: must be an integer >= 1")
-        v = p["start_subscribers"]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            errs.append(f"parameter start_subscribers={v!r}: must be an integer >= 0")
+        for name in ("start_subscribers", "start_clock_subscribers"):
+            v = p[name]
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                errs.append(f"parameter {name}={v!r}: must be an integer >= 0")
         return errs
 
     # --- start ---------------------------------------------------------------------------------
@@ -140,11 +143,13 @@ class SimNode(Node):
         return [self.pub_js, *self.pub_wrench.values(), self.pub_zmp, self.pub_odom, self.pub_status]
 
     def _start_condition(self) -> bool:
-        if self.count_subscribers("/clock") < 1:
+        # matched, not just discovered: DDS matches each pair of endpoints on its own, and a
+        # reader discovered but not yet matched misses tick 0 (the lockstep then waits for a retry)
+        if self.pub_clock.get_subscription_count() < max(1, self.p["start_clock_subscribers"]):
             return False
-        if self.lockstep and self.count_publishers("/archie/joint_command") < 1:
+        if self.lockstep and self.sub_cmd.get_publisher_count() < 1:
             return False
-        need = self.p["start_subscribers"]  # matched, not just discovered: tick 0 reaches them
+        need = self.p["start_subscribers"]
         return all(pub.get_subscription_count() >= need for pub in self._measurement_publishers())
 
     def on_wait_timer(self) -> None:
@@ -158,9 +163,11 @@ class SimNode(Node):
                 elif now - self.t_created > self.p["start_wait_s"]:
                     short = [pub.topic_name for pub in self._measurement_publishers()
                              if pub.get_subscription_count() < self.p["start_subscribers"]]
-                    self.get_logger().warning(f"start: after {self.p['start_wait_s']} s still no /clock subscriber, "
-                                              f"command publisher or {self.p['start_subscribers']} subscriber(s) "
-                                              f"of {short}; starting anyway")
+                    self.get_logger().warning(
+                        f"start: after {self.p['start_wait_s']} s {self.pub_clock.get_subscription_count()} of "
+                        f"{self.p['start_clock_subscribers']} /clock subscribers, "
+                        f"{self.sub_cmd.get_publisher_count()} command publishers and fewer than "
+                        f"{self.p['start_subscribers']} subscriber(s) of {short} matched; starting anyway")
                     self.t_ready = now - self.p["start_grace_s"]
             if self.t_ready is not None and now - self.t_ready >= self.p["start_grace_s"]:
                 self._start(now)

@@ -199,10 +199,17 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
             "start_grace_s": 0.5 if a.time_mode == "lockstep" else 5.0,
             # the recorder must have matched every measurement topic before tick 0 (a loaded
             # machine took longer than start_grace_s: the bag missed the first 2.3 s)
-            "start_subscribers": 1, "start_wait_s": 60.0}}},
+            "start_subscribers": 1, "start_wait_s": 60.0,
+            # every /clock reader matched before tick 0: gait (its own and rclpy's time source),
+            # torque (time source), recorder (recorded and time source); a reader discovered but
+            # not matched missed tick 0 and cost start-up retries (seen: 4, 2 s)
+            "start_clock_subscribers": 5}}},
         "gait": {"gait_node": {"ros__parameters": {
             **sim_time, "autostart": True, "step_lengths_m": [float(x) for x in lengths],
             "lookahead_ticks": int(a.lookahead_ticks),
+            # the recorder matched on every reference topic before the first reference (the bag
+            # must hold every tick)
+            "start_subscribers": 1 if a.time_mode == "lockstep" else 0,
             "control_rate_hz": a.control_rate_hz}}},
         "torque": {"torque_node": {"ros__parameters": dict(sim_time)}},
         "recorder": {"recorder_node": {"ros__parameters": {

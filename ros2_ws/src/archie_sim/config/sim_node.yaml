@@ -49,8 +49,10 @@ sim_node:
     clock_republish_period_s: 0.5
     # publish /sim/status every this much sim time (s)
     status_period_s: 1.0
-    # wait up to this long (wall s) for a /clock subscriber (and, in lockstep, a command publisher) before tick 0
+    # wait up to this long (wall s) for start_clock_subscribers matched /clock subscribers (and, in lockstep, a matched command publisher) before tick 0
     start_wait_s: 10.0
+    # matched /clock subscriptions to wait for before tick 0 (the walk: 5, every node's; a reader not yet matched would miss tick 0)
+    start_clock_subscribers: 1
     # then wait this long (wall s) more for the other subscribers' discovery
     start_grace_s: 0.5
     # before tick 0 also wait until every measurement topic has this many matched subscribers (1 = a recorder)
