@@ -233,6 +233,7 @@ def test_trigger_start_and_standing_before(domain):
     ({"step_lengths_m": [0.3, 0.5]}, "step_lengths_m: unreachable at sample"),  # found by the per-sample reach check
     ({"n_steps": 2, "step_length_m": 0.5}, "step_length_m (via n_steps): step_lengths_m: unreachable"),
     ({"control_rate_hz": 0.0}, "control_rate_hz"),
+    ({"start_subscribers": -1}, "start_subscribers: must be an integer >= 0"),
 ])
 def test_out_of_range_parameters_refused_at_start(domain, params, name):
     proc = NodeProcess("gait_node", _args(params), env=ros_env(domain))

@@ -291,9 +291,10 @@ def test_robot_description_reaches_a_late_subscriber_and_bad_params_refuse_start
         finally:
             rclpy.shutdown(context=ctx)
         assert sim.stop() == 0  # SIGINT: clean exit
-    with NodeProcess("sim_node", sim_args(lateral_friction=-0.5), env=ros_env()) as bad:
-        assert bad.proc.wait(timeout=30) == 2
-        assert "lateral_friction" in bad.log()
+    for name, value in (("lateral_friction", -0.5), ("start_clock_subscribers", -1)):
+        with NodeProcess("sim_node", sim_args(**{name: value}), env=ros_env()) as bad:
+            assert bad.proc.wait(timeout=30) == 2
+            assert name in bad.log()
 
 
 @pytest.mark.timeout(120)

@@ -57,8 +57,6 @@ def gait_params_from(values: dict, model) -> GaitParams:
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise ValueError(f"{name}: must be an integer >= 0, got {v!r}")
     n_steps = values["n_steps"]
-    if isinstance(n_steps, bool) or not isinstance(n_steps, int) or n_steps < 0:
-        raise ValueError(f"n_steps: must be an integer >= 0, got {n_steps!r}")
     lengths = tuple(float(v) for v in values["step_lengths_m"])
     if n_steps > 0:
         lengths = (float(values["step_length_m"]),) * n_steps
