@@ -56,6 +56,11 @@ def _templates():
     return names, _reference_templates(names), {**_output_templates(names), "diag": diag}
 
 
+def _msg_class(typename: str):
+    from archie_sim.recorder_node import message_class
+    return message_class(typename)
+
+
 def _node(name: str, sim_time: bool):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
@@ -106,12 +111,13 @@ def role_sim(a) -> object:
             return
         publish(state["tick"])
 
-    lean_subscription(node, JointState, "/archie/joint_command", on_command, stream_qos(reader=True))
+    cmd_sub = lean_subscription(node, JointState, "/archie/joint_command", on_command, stream_qos(reader=True))
 
     def start():
-        # every reader of the walk matched: /clock 5 (gait x2, torque, recorder x2), measurements 1
-        ready = (node.count_subscribers("/clock") >= 5 and node.count_publishers("/archie/joint_command") >= 1
-                 and all(node.count_subscribers(t) >= 1 for t in pubs))
+        # as sim_node in the walk: every reader matched (/clock 5: gait x2, torque, recorder x2;
+        # measurements 1) and the command publisher
+        ready = (pubs["/clock"].get_subscription_count() >= 5 and cmd_sub.get_publisher_count() >= 1
+                 and all(p.get_subscription_count() >= 1 for p in pubs.values()))
         if ready and state["t0"] is None:
             timer.cancel()
             time.sleep(1.0)  # let the last matches settle on the other side too
@@ -121,12 +127,6 @@ def role_sim(a) -> object:
 
     timer = node.create_timer(0.1, start)
     return node
-
-
-def _msg_class(typename: str):
-    pkg, _, name = typename.split("/")
-    import importlib
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def role_gait(a) -> object:
