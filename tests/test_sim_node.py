@@ -291,7 +291,7 @@ def test_robot_description_reaches_a_late_subscriber_and_bad_params_refuse_start
         finally:
             rclpy.shutdown(context=ctx)
         assert sim.stop() == 0  # SIGINT: clean exit
-    for name, value in (("lateral_friction", -0.5), ("start_clock_subscribers", -1)):
+    for name, value in (("lateral_friction", -0.5), ("start_clock_subscribers", -1), ("start_status_subscribers", -1)):
         with NodeProcess("sim_node", sim_args(**{name: value}), env=ros_env()) as bad:
             assert bad.proc.wait(timeout=30) == 2
             assert name in bad.log()
@@ -338,18 +338,20 @@ def test_start_waits_for_subscribers_of_every_measurement_topic():
 
 
 @pytest.mark.timeout(120)
-def test_start_waits_for_every_clock_subscriber_matched():
-    """start_clock_subscribers=2: one matched /clock reader is not enough for tick 0 (a node whose
-    reader is not matched yet would miss it); a second one starts the run from tick 0."""
+@pytest.mark.parametrize("param", ["start_clock_subscribers", "start_status_subscribers"])
+def test_start_waits_for_every_clock_or_status_subscriber_matched(param):
+    """start_clock_subscribers=2 / start_status_subscribers=2: one matched /clock or /sim/status
+    reader is not enough for tick 0 (a node whose reader is not matched yet would miss it); a
+    second one (it reads both) starts the run from tick 0."""
     domain = next_domain_id()
     cmd = Commander(domain)
     late = None
     try:
         with NodeProcess("sim_node", sim_args(duration_s=0.2, start_grace_s=0.1, start_wait_s=60.0,
-                                              start_clock_subscribers=2), env=ros_env(domain)) as sim:
+                                              **{param: 2}), env=ros_env(domain)) as sim:
             time.sleep(4.0)
             with cmd.lock:
-                assert cmd.clock_ns == [], "started with one of two /clock subscribers"
+                assert cmd.clock_ns == [], f"started with one of two subscribers ({param})"
             assert sim.proc.poll() is None, sim.log()
             late = Commander(domain, answer=False, command_publisher=False)
             wait_for(lambda: sim.proc.poll() is not None, 60.0, f"the run to end\n{sim.log()}")

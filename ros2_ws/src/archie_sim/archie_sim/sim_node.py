@@ -54,6 +54,8 @@ NODE_SPEC = [
                            "subscribers (and, in lockstep, a matched command publisher) before tick 0"),
     ("start_clock_subscribers", 1, "matched /clock subscriptions to wait for before tick 0 (the walk: 5, "
                                    "every node's; a reader not yet matched would miss tick 0)"),
+    ("start_status_subscribers", 0, "matched /sim/status subscriptions to wait for before tick 0 (the walk: 2, "
+                                    "the recorder and the live monitor)"),
     ("start_grace_s", 0.5, "then wait this long (wall s) more for the other subscribers' discovery"),
     ("start_subscribers", 0, "before tick 0 also wait (up to start_wait_s) until every measurement topic has "
                              "this many matched subscribers (1 = a recorder: no tick missing from its bag)"),
@@ -132,7 +134,7 @@ class SimNode(Node):
         v = p["realtime_max_catchup_ticks"]
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             errs.append(f"parameter realtime_max_catchup_ticks={v!r}: must be an integer >= 1")
-        for name in ("start_subscribers", "start_clock_subscribers"):
+        for name in ("start_subscribers", "start_clock_subscribers", "start_status_subscribers"):
             v = p[name]
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 errs.append(f"parameter {name}={v!r}: must be an integer >= 0")
@@ -148,6 +150,8 @@ class SimNode(Node):
         if self.pub_clock.get_subscription_count() < max(1, self.p["start_clock_subscribers"]):
             return False
         if self.lockstep and self.sub_cmd.get_publisher_count() < 1:
+            return False
+        if self.pub_status.get_subscription_count() < self.p["start_status_subscribers"]:
             return False
         need = self.p["start_subscribers"]
         return all(pub.get_subscription_count() >= need for pub in self._measurement_publishers())
@@ -166,7 +170,9 @@ class SimNode(Node):
                     self.get_logger().warning(
                         f"start: after {self.p['start_wait_s']} s {self.pub_clock.get_subscription_count()} of "
                         f"{self.p['start_clock_subscribers']} /clock subscribers, "
-                        f"{self.sub_cmd.get_publisher_count()} command publishers and fewer than "
+                        f"{self.sub_cmd.get_publisher_count()} command publishers, "
+                        f"{self.pub_status.get_subscription_count()} of {self.p['start_status_subscribers']} "
+                        f"/sim/status subscribers and fewer than "
                         f"{self.p['start_subscribers']} subscriber(s) of {short} matched; starting anyway")
                     self.t_ready = now - self.p["start_grace_s"]
             if self.t_ready is not None and now - self.t_ready >= self.p["start_grace_s"]:

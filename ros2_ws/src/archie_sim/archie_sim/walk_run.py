@@ -203,7 +203,10 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
             # every /clock reader matched before tick 0: gait (its own and rclpy's time source),
             # torque (time source), recorder (recorded and time source); a reader discovered but
             # not matched missed tick 0 and cost start-up retries (seen: 4, 2 s)
-            "start_clock_subscribers": 5}}},
+            "start_clock_subscribers": 5,
+            # and both /sim/status readers, the recorder and the live monitor (which once missed
+            # the first status: 9 of the bag's 10)
+            "start_status_subscribers": 2}}},
         "gait": {"gait_node": {"ros__parameters": {
             **sim_time, "autostart": True, "step_lengths_m": [float(x) for x in lengths],
             "lookahead_ticks": int(a.lookahead_ticks),

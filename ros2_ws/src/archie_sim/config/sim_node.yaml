@@ -53,6 +53,8 @@ sim_node:
     start_wait_s: 10.0
     # matched /clock subscriptions to wait for before tick 0 (the walk: 5, every node's; a reader not yet matched would miss tick 0)
     start_clock_subscribers: 1
+    # matched /sim/status subscriptions to wait for before tick 0 (the walk: 2, the recorder and the live monitor)
+    start_status_subscribers: 0
     # then wait this long (wall s) more for the other subscribers' discovery
     start_grace_s: 0.5
     # before tick 0 also wait until every measurement topic has this many matched subscribers (1 = a recorder)
