@@ -152,14 +152,13 @@ def _make_node():
             self.pub_state = self.create_publisher(String, "/gait/walk_state", latched_qos)
             self.cdr = _reference_templates(self.joint_names)
             self.create_service(Trigger, "/gait/start", self._on_start)
-            self.match_watch = MatchWatch(self, [self.pub_traj, self.pub_js, self.pub_phase, self.pub_pelvis,
-                                                 self.pub_zmp, self.pub_com])
+            self._tick_pubs = [self.pub_traj, self.pub_js, self.pub_phase, self.pub_pelvis, self.pub_zmp, self.pub_com]
+            self.match_watch = MatchWatch(self, self._tick_pubs)
             self.state = None
             self._publish_state("standing")
             if values["autostart"]:
                 self.stream.request_start()
             self.start_subscribers = int(values["start_subscribers"])
-            self._tick_pubs = [self.pub_traj, self.pub_js, self.pub_phase, self.pub_pelvis, self.pub_zmp, self.pub_com]
             self._matched, self._waiting_logged = self.start_subscribers == 0, False
             self.sim_time = bool(self.get_parameter("use_sim_time").value)
             self._last_clock_ns = None
