@@ -23,7 +23,8 @@ if [ ! -x "$VENV/bin/python" ]; then
   fi
 fi
 stamp="$VENV/.archie-install-hash"
-hash=$(cat requirements.txt constraints.txt ros2_ws/src/*/setup.py ros2_ws/src/*/setup.cfg | sha256sum | cut -d' ' -f1)
+hash=$({ cat requirements.txt constraints.txt ros2_ws/src/*/setup.py ros2_ws/src/*/setup.cfg
+         bash scripts/build_interfaces.sh --sources-hash; } | sha256sum | cut -d' ' -f1)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$hash" ]; then
   echo "[setup] installing pinned dependencies (first run takes about a minute)" >&2
   "$VENV/bin/python" -m pip install -q --upgrade "pip>=24" >&2
@@ -31,5 +32,7 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$hash" ]; then
   "$VENV/bin/python" -m pip install -q --no-deps \
     -e ros2_ws/src/archie_description -e ros2_ws/src/archie_dynamics \
     -e ros2_ws/src/archie_gait -e ros2_ws/src/archie_sim >&2
+  # ROS interface packages (archie_msgs; tf2_msgs where no wheel has it): CMake build into the venv
+  ARCHIE_VENV="$VENV" bash scripts/build_interfaces.sh
   echo "$hash" > "$stamp"
 fi

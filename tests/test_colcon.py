@@ -32,9 +32,16 @@ def console_scripts(pkg: str) -> list[str]:
 def colcon_install(tmp_path_factory):
     base = tmp_path_factory.mktemp("colcon")
     colcon = Path(sys.executable).parent / "colcon"
+    # ament_cmake packages (archie_msgs) build against the venv's ROS wheels: the venv is the
+    # underlay prefix, and the wheels' missing include dirs are dropped (scripts/build_interfaces.sh).
+    venv = Path(sys.prefix)
+    env = dict(os.environ, PATH=f"{venv / 'bin'}:{os.environ['PATH']}",
+               AMENT_PREFIX_PATH=str(venv), CMAKE_PREFIX_PATH=str(venv))
     r = subprocess.run([str(colcon), "--log-base", str(base / "log"), "build", "--base-paths", str(SRC),
-                        "--build-base", str(base / "build"), "--install-base", str(base / "install")],
-                       cwd=base, capture_output=True, text=True, timeout=600)
+                        "--build-base", str(base / "build"), "--install-base", str(base / "install"),
+                        "--cmake-args", "-DBUILD_TESTING=OFF", f"-DPython3_EXECUTABLE={sys.executable}",
+                        f"-DCMAKE_PROJECT_INCLUDE={ROOT / 'scripts' / 'cmake' / 'drop_missing_includes.cmake'}"],
+                       cwd=base, capture_output=True, text=True, timeout=600, env=env)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     return base / "install"
 
@@ -55,6 +62,10 @@ def test_colcon_build_layout(colcon_install):
             assert path.is_file() and os.access(path, os.X_OK), path
     share = colcon_install / "archie_description" / "share" / "archie_description"
     assert (share / "urdf" / "archie.urdf").is_file() and (share / "config" / "archie.yaml").is_file()
+    # the ament_cmake interface package is built and registered too
+    index = colcon_install / "archie_msgs" / "share" / "ament_index" / "resource_index"
+    assert (index / "packages" / "archie_msgs").is_file()
+    assert "msg/GaitReference.msg" in (index / "rosidl_interfaces" / "archie_msgs").read_text()
 
 
 @pytest.mark.timeout(900)
