@@ -3,7 +3,7 @@
 
     python scripts/analyze_run.py runs/<stamp>/bag --out runs/<stamp>/analysis
 """
-from archie_sim.analysis.cli import main
+from archie_analysis.cli import main
 
 if __name__ == "__main__":
     main()

@@ -3,7 +3,7 @@
 
     python scripts/bag_info.py runs/<stamp>/bag
 """
-from archie_sim.bag_info import main
+from archie_bags.info import main
 
 if __name__ == "__main__":
     main()

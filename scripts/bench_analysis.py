@@ -24,8 +24,8 @@ def main() -> None:
     p.add_argument("--keep", type=Path, default=None, help="keep bags and outputs in this directory")
     a = p.parse_args()
 
-    from archie_sim.analysis.core import analyze_bag
-    from archie_sim.bag_synthetic import synthetic_walk, write_synthetic_bag
+    from archie_analysis.core import analyze_bag
+    from fixtures.bag_synthetic import synthetic_walk, write_synthetic_bag
 
     root = a.keep or Path(tempfile.mkdtemp(prefix="archie-bench-analysis-"))
     root.mkdir(parents=True, exist_ok=True)

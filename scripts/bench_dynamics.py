@@ -31,7 +31,7 @@ def best_of(fn, repeats: int) -> float:
 
 
 def bench_core(model, n: int, repeats: int) -> None:
-    from archie_dynamics.pinocchio_reference import PinocchioReference
+    from fixtures.pinocchio_reference import PinocchioReference
     from archie_dynamics.solver import InverseDynamics
     rng = np.random.default_rng(0)
     lo = np.array([j.lower_rad for j in model.joints])
@@ -73,7 +73,7 @@ def bench_core(model, n: int, repeats: int) -> None:
 
 def bench_transitions(model) -> None:
     from archie_dynamics.solver import InverseDynamics
-    from archie_dynamics.synthetic import shift_and_step
+    from fixtures.synthetic import shift_and_step
     walk = shift_and_step(model)
     res = InverseDynamics(model).batch(walk.q, walk.qd, walk.qdd, walk.phase, walk.pelvis_in_world)
     steps = np.abs(np.diff(res.tau_nm, axis=0)).max(axis=1)
@@ -88,8 +88,8 @@ def bench_transitions(model) -> None:
 
 
 def bench_node(model, ticks: int, rate_hz: float) -> None:
-    from archie_dynamics.reference_client import ReferenceClient
-    from archie_dynamics.synthetic import shift_and_step
+    from fixtures.reference_client import ReferenceClient
+    from fixtures.synthetic import shift_and_step
     from ros_helpers import NodeProcess, next_domain_id, ros_env, wait_for
     import os
     domain = next_domain_id()

@@ -41,7 +41,7 @@ LOOKAHEAD_TICKS = 3  # archie_walk's lockstep default
 
 def _templates():
     """CdrTemplates of every per-tick message, from the nodes' own template builders."""
-    from archie_description import cdr_template as cdr
+    from archie_interfaces import cdr_template as cdr
     from archie_description import load_model
     from archie_dynamics.torque_node import _output_templates
     from archie_gait.gait_node import _reference_templates
@@ -57,7 +57,7 @@ def _templates():
 
 
 def _msg_class(typename: str):
-    from archie_sim.recorder_node import message_class
+    from archie_interfaces.topics import message_class
     return message_class(typename)
 
 
@@ -70,11 +70,12 @@ def _node(name: str, sim_time: bool):
 def role_sim(a) -> object:
     import rclpy
     from archie_description import load_model
-    from archie_description.ros_common import clock_qos, end_spin, lean_publisher, lean_subscription, stream_qos
+    from archie_interfaces.ros_common import end_spin, lean_publisher, lean_subscription
+    from archie_interfaces.qos import READER_DEPTH, STREAM
     from archie_sim.sim_config import SimConfig, param_spec
     from archie_sim.sim_core import SimCore
     from archie_sim.sim_messages import MeasurementMessages
-    from archie_sim.bag_topics import SUITE_TOPICS
+    from archie_interfaces.topics import SUITE_TOPICS
     from sensor_msgs.msg import JointState
 
     model = load_model()
@@ -83,7 +84,7 @@ def role_sim(a) -> object:
     m0 = core.measure()
     out = MeasurementMessages(list(model.joint_names))
     node = _node("bench_sim", False)
-    pubs = {t: lean_publisher(node, _msg_class(SUITE_TOPICS[t]), t, clock_qos() if t == "/clock" else stream_qos())
+    pubs = {t: lean_publisher(node, _msg_class(SUITE_TOPICS[t]), t, STREAM.to_rclpy())
             for t in MeasurementMessages.TOPICS}
     state = {"tick": 0, "t0": None}
     dt_ns = core.control_dt_ns
@@ -111,7 +112,7 @@ def role_sim(a) -> object:
             return
         publish(state["tick"])
 
-    cmd_sub = lean_subscription(node, JointState, "/archie/joint_command", on_command, stream_qos(reader=True))
+    cmd_sub = lean_subscription(node, JointState, "/archie/joint_command", on_command, STREAM.with_depth(READER_DEPTH).to_rclpy())
 
     def start():
         # as sim_node in the walk: every reader matched (/clock 5: gait x2, torque, recorder x2;
@@ -130,16 +131,17 @@ def role_sim(a) -> object:
 
 
 def role_gait(a) -> object:
-    from archie_description.ros_common import clock_qos, lean_publisher, lean_subscription, stream_qos
+    from archie_interfaces.ros_common import lean_publisher, lean_subscription
+    from archie_interfaces.qos import CLOCK_READER_DEPTH, STREAM
     from rosgraph_msgs.msg import Clock
 
-    from archie_sim.bag_topics import SUITE_TOPICS
+    from archie_interfaces.topics import SUITE_TOPICS
     names, ref, _ = _templates()
     node = _node("bench_gait", True)
     topics = {"trajectory": "/gait/joint_trajectory", "joint_reference": "/gait/joint_reference",
               "phase": "/gait/support_phase", "pelvis": "/gait/pelvis_reference", "zmp": "/gait/zmp_reference",
               "com": "/gait/com_reference"}
-    pubs = {k: lean_publisher(node, _msg_class(SUITE_TOPICS[t]), t, stream_qos()) for k, t in topics.items()}
+    pubs = {k: lean_publisher(node, _msg_class(SUITE_TOPICS[t]), t, STREAM.to_rclpy()) for k, t in topics.items()}
     n = len(names)
     floats = {"trajectory": [0.0] * (3 * n), "joint_reference": [0.0] * (2 * n), "pelvis": [0.0, 0.0, 0.6],
               "zmp": [0.0] * 3, "com": [0.0] * 3}
@@ -155,12 +157,13 @@ def role_gait(a) -> object:
                 pubs[k].publish(ref[k].encode(t, floats[k]))
             sent["next"] += 1
 
-    lean_subscription(node, Clock, "/clock", on_clock, clock_qos(reader=True))
+    lean_subscription(node, Clock, "/clock", on_clock, STREAM.with_depth(CLOCK_READER_DEPTH).to_rclpy())
     return node
 
 
 def role_torque(a) -> object:
-    from archie_description.ros_common import lean_publisher, lean_subscription, stream_qos
+    from archie_interfaces.ros_common import lean_publisher, lean_subscription
+    from archie_interfaces.qos import READER_DEPTH, STREAM
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
     from sensor_msgs.msg import JointState
@@ -169,11 +172,11 @@ def role_torque(a) -> object:
 
     names, _, out = _templates()
     node = _node("bench_torque", True)
-    pub = {"command": lean_publisher(node, JointState, "/archie/joint_command", stream_qos()),
-           "left": lean_publisher(node, WrenchStamped, "/dynamics/left_foot_wrench", stream_qos()),
-           "right": lean_publisher(node, WrenchStamped, "/dynamics/right_foot_wrench", stream_qos()),
-           "zmp": lean_publisher(node, PointStamped, "/dynamics/zmp", stream_qos()),
-           "diag": lean_publisher(node, DiagnosticArray, "/dynamics/admissibility", stream_qos())}
+    pub = {"command": lean_publisher(node, JointState, "/archie/joint_command", STREAM.to_rclpy()),
+           "left": lean_publisher(node, WrenchStamped, "/dynamics/left_foot_wrench", STREAM.to_rclpy()),
+           "right": lean_publisher(node, WrenchStamped, "/dynamics/right_foot_wrench", STREAM.to_rclpy()),
+           "zmp": lean_publisher(node, PointStamped, "/dynamics/zmp", STREAM.to_rclpy()),
+           "diag": lean_publisher(node, DiagnosticArray, "/dynamics/admissibility", STREAM.to_rclpy())}
     pending: dict[int, dict] = {}
     zeros6, zeros3, zeros10 = [0.0] * 6, [0.0] * 3, [0.0] * len(names)
 
@@ -190,7 +193,7 @@ def role_torque(a) -> object:
             pub["zmp"].publish(out["zmp"].encode(t, zeros3))
             pub["diag"].publish(out["diag"].encode(t))
 
-    qos = stream_qos(reader=True)
+    qos = STREAM.with_depth(READER_DEPTH).to_rclpy()
     lean_subscription(node, JointTrajectory, "/gait/joint_trajectory",
                       lambda m: offer(m.header.stamp, "trajectory", m), qos)
     lean_subscription(node, Header, "/gait/support_phase", lambda m: offer(m.stamp, "phase", m.frame_id), qos)
@@ -199,9 +202,8 @@ def role_torque(a) -> object:
 
 
 def role_recorder(a) -> object:
-    from archie_description.ros_common import lean_subscription
-    from archie_sim.bag_topics import SUITE_TOPICS, topic_qos
-    from archie_sim.recorder_node import rclpy_qos
+    from archie_interfaces.ros_common import lean_subscription
+    from archie_interfaces.topics import SUITE_TOPICS, topic_qos
 
     node = _node("bench_recorder", True)
     count = {"n": 0}
@@ -209,7 +211,7 @@ def role_recorder(a) -> object:
     def record(_data):
         count["n"] += 1
 
-    node.subs = [lean_subscription(node, _msg_class(m), t, record, rclpy_qos(topic_qos(t), keep_all=True), raw=True)
+    node.subs = [lean_subscription(node, _msg_class(m), t, record, topic_qos(t).to_rclpy(keep_all=True), raw=True)
                  for t, m in SUITE_TOPICS.items()]
     return node
 
@@ -218,13 +220,13 @@ ROLES = {"sim": role_sim, "gait": role_gait, "torque": role_torque, "recorder": 
 
 
 def run_role(a) -> int:
-    from archie_description.ros_common import spin_node
+    from archie_interfaces.ros_common import spin_node
     return spin_node(lambda: ROLES[a.role](a))
 
 
 def hollow_run(ticks: int, physics: bool, sched: str, log_dir: Path, busy_us: float = 0.0) -> dict:
     """One hollow pipeline; returns real-time factor and CPU seconds per role between tick 0 and the end."""
-    from archie_sim.walk_run import Processes, sched_policy
+    from archie_bringup.walk_run import Processes, sched_policy
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(101, 200)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")
@@ -283,7 +285,7 @@ def main() -> int:
             total = sum(r["cpu_s"].values())
             label = "messages + physics" if physics else "messages only     "
             print(f"hollow pipeline, {label} (4 processes)      {r['rtf']:7.2f}   / pybullet alone {r['rtf'] / alone:.3f}")
-            print(f"  CPU s: " + ", ".join(f"{k} {v}" for k, v in r["cpu_s"].items()) +
+            print("  CPU s: " + ", ".join(f"{k} {v}" for k, v in r["cpu_s"].items()) +
                   f"  (total {total:.2f}; {1e6 * total / a.ticks:.0f} us per tick, "
                   f"{1e6 * total / a.ticks / per_tick_ops:.0f} us per publication or delivery"
                   f"{' incl. physics' if physics else ''})")

@@ -26,7 +26,7 @@ import pybullet as pb
 from archie_description.model import load_model
 from archie_sim.sim_config import SimConfig
 from archie_sim.sim_core import SimCore
-from archie_sim.sim_statics import standing_statics
+from fixtures.sim_statics import standing_statics
 
 
 def bench_core(model, cfg: SimConfig, sim_s: float):

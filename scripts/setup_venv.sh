@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Create (or reuse) the project venv and install the pinned dependencies and the four
-# Archie packages into it. Idempotent: reinstalls only when a requirement file changed.
+# Create (or reuse) the project venv and install the pinned dependencies and the Archie
+# Python packages (every ros2_ws/src/*/setup.py) into it. Idempotent: reinstalls only when a requirement file changed.
 # Needs: python3 (3.11) with venv. Venv location: $ARCHIE_VENV or <repo>/.venv.
 set -eo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -30,8 +30,7 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$hash" ]; then
   "$VENV/bin/python" -m pip install -q --upgrade "pip>=24" >&2
   "$VENV/bin/python" -m pip install -q -r requirements.txt -c constraints.txt >&2
   "$VENV/bin/python" -m pip install -q --no-deps \
-    -e ros2_ws/src/archie_description -e ros2_ws/src/archie_dynamics \
-    -e ros2_ws/src/archie_gait -e ros2_ws/src/archie_sim >&2
+    $(for p in ros2_ws/src/*/setup.py; do printf -- '-e %s ' "$(dirname "$p")"; done) >&2
   # ROS interface packages (archie_msgs; tf2_msgs where no wheel has it): CMake build into the venv
   ARCHIE_VENV="$VENV" bash scripts/build_interfaces.sh
   echo "$hash" > "$stamp"

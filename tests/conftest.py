@@ -16,5 +16,5 @@ def model():
 @pytest.fixture(scope="session")
 def ref(model):
     """Pinocchio reference dynamics on the generated URDF (shared by the dynamics tests)."""
-    from archie_dynamics.pinocchio_reference import PinocchioReference
+    from fixtures.pinocchio_reference import PinocchioReference
     return PinocchioReference(model)

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from matplotlib.path import Path as MplPath
 
-from archie_sim.analysis import analyze_bag
-from archie_sim.analysis.support import convex_hull, signed_margin, sole_corner_heights_m, sole_corners_xy
-from archie_sim.bag_synthetic import synthetic_walk, write_synthetic_bag
-from archie_sim.bag_topics import SUITE_TOPICS
+from archie_analysis import analyze_bag
+from archie_analysis.support import convex_hull, signed_margin, sole_corner_heights_m, sole_corners_xy
+from fixtures.bag_synthetic import synthetic_walk, write_synthetic_bag
+from archie_interfaces.topics import SUITE_TOPICS
 from ros_helpers import VENV_BIN
 
 pytestmark = pytest.mark.timeout(180)
@@ -79,7 +79,7 @@ def test_numbers_agree_with_the_truth(analysed, walk):
 
 def test_zmp_margin_against_an_independent_polygon_check(analysed, walk):
     """Margin sign from matplotlib's point-in-polygon, magnitude from a dense boundary sampling."""
-    from archie_sim.analysis.kinematics import PinocchioRobot
+    from archie_analysis.kinematics import PinocchioRobot
     _, _, s, _ = analysed
     robot = PinocchioRobot()
     m = robot.model
@@ -150,7 +150,7 @@ def test_cli_missing_topics_and_allow_missing(tmp_path, walk):
 
 
 def test_cli_wrong_type_for_a_suite_topic(tmp_path):
-    from archie_sim.bag_writer import BagWriter
+    from archie_bags.writer import BagWriter
     bag = tmp_path / "bag"
     with BagWriter(bag) as w:
         w.add_topic("/joint_states", "std_msgs/msg/String")
@@ -163,7 +163,7 @@ def test_cli_wrong_type_for_a_suite_topic(tmp_path):
 def test_a_flat_unloaded_foot_supports_a_lifted_one_does_not():
     """In simulation a foot standing flat beside a loaded one often carries exactly 0 N: it
     still belongs to the support polygon; a lifted or tilted foot without load does not."""
-    from archie_sim.analysis.support import supporting
+    from archie_analysis.support import supporting
     eye = np.eye(3)
     tilt = np.array([[np.cos(0.1), 0, np.sin(0.1)], [0, 1, 0], [-np.sin(0.1), 0, np.cos(0.1)]])
     R = np.stack([eye, eye, tilt, eye, eye])
@@ -184,8 +184,8 @@ def test_streams_are_keyed_by_their_own_stamp_not_the_receive_time():
     lookahead is ticks earlier; a re-sent tick counts once (core.stamp_counts)."""
     from rosbags.typesys import Stores, get_typestore
 
-    from archie_sim.analysis.core import stamp_counts
-    from archie_sim.analysis.tables import Table, flatten
+    from archie_analysis.core import stamp_counts
+    from archie_analysis.tables import Table, flatten
     T = get_typestore(Stores.ROS2_JAZZY).types
     tab = Table("/gait/support_phase", "std_msgs/msg/Header")
     for stamp_ns, recv_ns in ((10, 1), (15, 1), (10, 2), (20, 3)):  # tick 10 re-sent

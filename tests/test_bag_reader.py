@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from archie_sim.bag_reader import BagError, open_bag
-from archie_sim.bag_synthetic import synthetic_walk, write_synthetic_bag
-from archie_sim.bag_topics import SUITE_TOPICS
-from archie_sim.bag_writer import BagWriter
+from archie_bags.reader import BagError, open_bag
+from fixtures.bag_synthetic import synthetic_walk, write_synthetic_bag
+from archie_interfaces.topics import SUITE_TOPICS
+from archie_bags.writer import BagWriter
 from ros_helpers import VENV_BIN
 
 pytestmark = pytest.mark.timeout(120)

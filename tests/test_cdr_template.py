@@ -1,4 +1,4 @@
-"""archie_description.cdr_template: the per-tick messages serialized into templates decode to
+"""archie_interfaces.cdr_template: the per-tick messages serialized into templates decode to
 exactly the messages rclpy would build and serialize (every kind the nodes publish that way)."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from rclpy.serialization import deserialize_message
 from rosbags.typesys import Stores, get_typestore
 
-from archie_description import cdr_template as cdr
+from archie_interfaces import cdr_template as cdr
 from archie_description.model import load_model
 
 NAMES = list(load_model().joint_names)

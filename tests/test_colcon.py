@@ -14,7 +14,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "ros2_ws" / "src"
-PACKAGES = ["archie_description", "archie_dynamics", "archie_gait", "archie_sim"]
+PACKAGES = sorted(p.parent.name for p in SRC.glob("*/setup.py"))
 
 
 def console_scripts(pkg: str) -> list[str]:
@@ -49,7 +49,10 @@ def colcon_install(tmp_path_factory):
 def test_every_package_declares_its_nodes():
     assert "torque_node" in console_scripts("archie_dynamics")
     assert "gait_node" in console_scripts("archie_gait")
-    assert {"sim_node", "recorder_node", "replay_node"} <= set(console_scripts("archie_sim"))
+    assert "sim_node" in console_scripts("archie_sim")
+    assert {"recorder_node", "replay_node", "archie_bag_info"} <= set(console_scripts("archie_bags"))
+    assert "archie_analyze" in console_scripts("archie_analysis")
+    assert "archie_walk" in console_scripts("archie_bringup")
 
 
 @pytest.mark.timeout(900)

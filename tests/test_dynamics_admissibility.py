@@ -5,7 +5,7 @@ from archie_dynamics import admissibility as adm
 from archie_dynamics.pairing import ReferenceBuffer
 from archie_dynamics.params import PARAMETERS, validate
 from archie_dynamics.solver import InverseDynamics
-from archie_dynamics.synthetic import joints_from_task
+from fixtures.synthetic import joints_from_task
 
 pytestmark = pytest.mark.timeout(60)
 

@@ -4,7 +4,7 @@ import pinocchio as pin
 import pytest
 from archie_dynamics.admissibility import rectangle_margin
 from archie_dynamics.solver import InverseDynamics
-from archie_dynamics.synthetic import sample_motion, shift_and_step
+from fixtures.synthetic import sample_motion, shift_and_step
 
 pytestmark = pytest.mark.timeout(120)
 LEG = {"left": 0, "right": 1}

@@ -17,7 +17,7 @@ DT_NS = 5_000_000
 @pytest.fixture
 def running(monkeypatch, model):
     """(torque_node process, client) on a fresh domain; both stopped in teardown."""
-    from archie_dynamics.reference_client import ReferenceClient
+    from fixtures.reference_client import ReferenceClient
     domain = next_domain_id()
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     node = NodeProcess("torque_node", env=ros_env(domain))
@@ -35,7 +35,7 @@ def running(monkeypatch, model):
 
 def test_commands_equal_the_batch_result(model, running):
     from archie_dynamics.solver import InverseDynamics
-    from archie_dynamics.synthetic import shift_and_step
+    from fixtures.synthetic import shift_and_step
     node, client = running
     walk = shift_and_step(model)
     idx = np.arange(275, 325)  # 50 ticks across the double -> left-stance switch

@@ -40,7 +40,7 @@ class Harness:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Header, String
         from trajectory_msgs.msg import JointTrajectory
-        from archie_description.ros_common import stamp_to_ns
+        from archie_interfaces.ros_common import stamp_to_ns
         self.rclpy = rclpy
         self.ctx = rclpy.context.Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)

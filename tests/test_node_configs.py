@@ -13,13 +13,13 @@ SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 def _specs():
     from archie_dynamics.params import PARAMETERS
     from archie_gait.gait_node import PARAMS as GAIT
-    from archie_sim.recorder_node import PARAMS as RECORDER
-    from archie_sim.replay_node import PARAMS as REPLAY
+    from archie_bags.recorder_node import PARAMS as RECORDER
+    from archie_bags.replay_node import PARAMS as REPLAY
     from archie_sim.sim_config import param_spec
     from archie_sim.sim_node import NODE_SPEC
     return {("archie_dynamics", "torque_node"): list(PARAMETERS), ("archie_gait", "gait_node"): list(GAIT),
             ("archie_sim", "sim_node"): param_spec() + list(NODE_SPEC),
-            ("archie_sim", "recorder_node"): list(RECORDER), ("archie_sim", "replay_node"): list(REPLAY)}
+            ("archie_bags", "recorder_node"): list(RECORDER), ("archie_bags", "replay_node"): list(REPLAY)}
 
 
 @pytest.mark.parametrize("pkg, node", list(_specs()))

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
-PACKAGES = ["archie_description", "archie_dynamics", "archie_gait", "archie_sim"]
+PACKAGES = sorted(p.parent.name for p in SRC.glob("*/setup.py"))
 # Python module -> rosdep key (ROS packages have their own name).
 ROSDEP = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy",
           "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "pybullet": "python3-pybullet",

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from archie_sim.bag_reader import open_bag
-from archie_sim.bag_synthetic import synthetic_walk, write_synthetic_bag
+from archie_bags.reader import open_bag
+from fixtures.bag_synthetic import synthetic_walk, write_synthetic_bag
 from ros_helpers import NodeProcess, next_domain_id, ros_env, wait_for
 
 
@@ -155,8 +155,8 @@ def test_not_a_bag_refused(tmp_path):
 
 
 def test_header_timing_orders_by_stamp_and_keeps_ties_in_recorded_order():
-    from archie_sim.bag_replay import header_timed, leading_stamp_ns, leads_with_stamp
-    from archie_sim.bag_writer import jazzy_typestore
+    from archie_bags.replay import header_timed, leading_stamp_ns, leads_with_stamp
+    from archie_bags.writer import jazzy_typestore
     ts = jazzy_typestore()
     H = ts.types["std_msgs/msg/Header"]
     T = ts.types["builtin_interfaces/msg/Time"]

@@ -1,4 +1,4 @@
-"""Shared node plumbing (archie_description.ros_common): parameter typing, refusal of wrong
+"""Shared node plumbing (archie_interfaces.ros_common): parameter typing, refusal of wrong
 types, rejection of runtime changes, joint-vector validation."""
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
-from archie_description.ros_common import declare_from_spec, reorder_joints
+from archie_interfaces.ros_common import declare_from_spec, reorder_joints
 from ros_helpers import ros_env
 
 SPEC = [("gain", 1.5, "a float"), ("count", 3, "an int"), ("name", "x", "a string"),
@@ -82,7 +82,7 @@ def test_reorder_joints_validates():
 _EXIT_NODE = """
 import sys, time
 from rclpy.node import Node
-from archie_description.ros_common import end_spin, make_executor, spin_node
+from archie_interfaces.ros_common import end_spin, make_executor, spin_node
 
 class Ender(Node):
     def __init__(self):

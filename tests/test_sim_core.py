@@ -19,7 +19,7 @@ from archie_description.model import LEGS, load_model
 from archie_sim.sim_config import SimConfig
 from archie_sim.sim_contacts import foot_weight_wrench_in_sole, point_in_sole
 from archie_sim.sim_core import SimCore
-from archie_sim.sim_statics import standing_statics
+from fixtures.sim_statics import standing_statics
 
 MODEL = load_model()
 MG_N = MODEL.total_mass_kg * MODEL.gravity_m_s2

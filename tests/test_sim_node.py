@@ -15,20 +15,21 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from archie_description.ros_common import clock_qos, latched_qos, stream_qos  # noqa: E402
+from archie_interfaces import topics  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from archie_description.model import load_model  # noqa: E402
-from archie_sim.sim_statics import standing_statics  # noqa: E402
+from fixtures.sim_statics import standing_statics  # noqa: E402
 from ros_helpers import NodeProcess, next_domain_id, ros_env, wait_for  # noqa: E402
 
 MODEL = load_model()
 NAMES = list(MODEL.joint_names)
 DT_NS = 5_000_000
-STREAM, CLOCK, LATCHED = stream_qos(), clock_qos(), latched_qos()  # docs/interfaces.md
+STREAM, CLOCK, LATCHED = (topics.JOINT_STATES.publisher_qos(), topics.CLOCK.publisher_qos(),
+                         topics.ROBOT_DESCRIPTION.publisher_qos())  # the contract's QoS
 
 
 def ns(stamp) -> int:

@@ -226,7 +226,7 @@ def _pids_with_arg(arg: str) -> list[int]:
 @pytest.mark.parametrize("node, stop_s", [("recorder", 0.5), ("torque", 1.2)])
 def test_a_stalled_node_catches_up_without_losing_messages(tmp_path, node, stop_s):
     """A node stopped (SIGSTOP) mid-walk. The recorder (0.5 s): the writers keep enough history
-    (ros_common.STREAM_DEPTH) for it to catch up, and the bag is complete. The torque node
+    (archie_interfaces.qos.STREAM_DEPTH) for it to catch up, and the bag is complete. The torque node
     (1.2 s): the simulator waits, re-publishes /clock (lockstep retries), the gait re-sends, and
     the walk goes on; the bag is complete and its repeats are those of the retries."""
     import os

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from archie_sim.walk_run import Processes, parse_args, sched_policy
+from archie_bringup.walk_run import Processes, parse_args, sched_policy
 
 linux_only = pytest.mark.skipif(not hasattr(os, "SCHED_BATCH"), reason="SCHED_BATCH is Linux only")
 

@@ -1,8 +1,8 @@
 """The walk's verdict on its bag (ROS-free): a bag missing simulator ticks fails the run."""
 from __future__ import annotations
 
-from archie_sim.bag_topics import COMMAND_PER_TICK_TOPICS, SIM_PER_TICK_TOPICS
-from archie_sim.walk_summary import format_summary_md, lockstep_retries, missing_messages
+from archie_interfaces.topics import COMMAND_PER_TICK_TOPICS, SIM_PER_TICK_TOPICS
+from archie_bringup.walk_summary import format_summary_md, lockstep_retries, missing_messages
 
 BASE = {"success": False, "distance_walked_m": 0.6, "min_distance_m": 0.55, "planned_distance_m": 0.6,
         "fell": False, "worst_zmp_margin_m": 0.04, "zmp_margin_bound_m": 0.02, "share_margin_above_bound": 1.0,

@@ -8,7 +8,6 @@
   <license>Apache-2.0</license>
 
   <exec_depend>archie_description</exec_depend>
-  <exec_depend>pinocchio</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -16,6 +15,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>archie_interfaces</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -17,16 +17,9 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
-  <exec_depend>archie_gait</exec_depend>
-  <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-pybullet</exec_depend>
-  <exec_depend>python3-rosbags</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>archie_interfaces</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -8,7 +8,6 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["config/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -18,16 +17,11 @@ setup(
     zip_safe=False,
     maintainer="Archie developers",
     maintainer_email="archie-dev@example.com",
-    description="Archie hardware stand-in in pybullet, rosbag2 recorder and replay.",
+    description="Archie hardware stand-in: the robot in pybullet behind standard ROS topics, and the clock.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "sim_node = archie_sim.sim_node:main",
-            "recorder_node = archie_sim.recorder_node:main",
-            "replay_node = archie_sim.replay_node:main",
-            "archie_bag_info = archie_sim.bag_info:main",
-            "archie_analyze = archie_sim.analysis.cli:main",
-            "archie_walk = archie_sim.walk_run:main",
         ],
     },
 )

@@ -17,15 +17,15 @@ import sys
 from collections import OrderedDict
 
 import numpy as np
-from archie_description import cdr_template as cdr
 from archie_description.model import load_model
-from archie_description.ros_common import (MatchWatch, declare_from_spec, lean_publisher, lean_subscription,
-                                           reorder_joints, spin_node, stamp_to_ns, stream_qos)
+from archie_interfaces import cdr_template as cdr
+from archie_interfaces import topics
+from archie_interfaces.ros_common import (MatchWatch, declare_from_spec, publisher_for, reorder_joints, spin_node,
+                                          stamp_to_ns, subscription_for)
 from rclpy.node import Node
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
-from sensor_msgs.msg import JointState
+from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
 
@@ -33,7 +33,6 @@ from .pairing import ReferenceBuffer
 from .params import PARAMETERS, validate
 from .solver import PHASES, InverseDynamics
 
-STREAM_QOS, READER_QOS = stream_qos(), stream_qos(reader=True)
 
 
 def pose_to_matrix(pose) -> np.ndarray:
@@ -79,14 +78,14 @@ class TorqueNode(Node):
         self.prev_velocity: tuple[int, np.ndarray] | None = None
         self.sent_commands: OrderedDict[int, bytes] = OrderedDict()  # stamp -> serialized command, last buffer_size
         self.cdr = _output_templates(self.joint_names)
-        self.pub_cmd = lean_publisher(self, JointState, "/archie/joint_command", STREAM_QOS)
-        self.pub_wrench = {leg: lean_publisher(self, WrenchStamped, f"/dynamics/{leg}_foot_wrench", STREAM_QOS)
+        self.pub_cmd = publisher_for(self, topics.JOINT_COMMAND)
+        self.pub_wrench = {leg: publisher_for(self, topics.DYNAMICS_FOOT_WRENCH[leg])
                            for leg in ("left", "right")}
-        self.pub_zmp = lean_publisher(self, PointStamped, "/dynamics/zmp", STREAM_QOS)
-        self.pub_diag = lean_publisher(self, DiagnosticArray, "/dynamics/admissibility", STREAM_QOS)
-        subs = [lean_subscription(self, JointTrajectory, "/gait/joint_trajectory", self.on_trajectory, READER_QOS),
-                lean_subscription(self, Header, "/gait/support_phase", self.on_phase, READER_QOS),
-                lean_subscription(self, PoseStamped, "/gait/pelvis_reference", self.on_pelvis, READER_QOS)]
+        self.pub_zmp = publisher_for(self, topics.DYNAMICS_ZMP)
+        self.pub_diag = publisher_for(self, topics.DYNAMICS_ADMISSIBILITY)
+        subs = [subscription_for(self, topics.GAIT_JOINT_TRAJECTORY, self.on_trajectory),
+                subscription_for(self, topics.GAIT_SUPPORT_PHASE, self.on_phase),
+                subscription_for(self, topics.GAIT_PELVIS_REFERENCE, self.on_pelvis)]
         self.match_watch = MatchWatch(self, [self.pub_cmd, *self.pub_wrench.values(), self.pub_zmp, self.pub_diag, *subs])
         self.get_logger().info(
             f"torque_node ready: mu={self.cfg.friction_coefficient}, split={self.cfg.distribution_method}, "
@@ -156,7 +155,7 @@ class TorqueNode(Node):
         except Exception as exc:  # keep running whatever the reference holds
             self.get_logger().error(f"inverse dynamics failed for tick {stamp_ns} ns: {exc}")
             return
-        # serialized into templates (archie_description.cdr_template): publish(bytes) skips rclpy's conversion
+        # serialized into templates (archie_interfaces.cdr_template): publish(bytes) skips rclpy's conversion
         cmd = self.cdr["command"].encode(stamp_ns, [*q.tolist(), *qd.tolist(), *res.tau_nm[0].tolist()])
         self.pub_cmd.publish(cmd)
         self.sent_commands[stamp_ns] = cmd

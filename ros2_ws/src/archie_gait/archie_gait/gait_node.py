@@ -10,6 +10,7 @@ the run. Before the start
 """
 from __future__ import annotations
 
+from archie_interfaces import topics
 import sys
 
 from .params import GaitParams
@@ -18,12 +19,12 @@ NODE_NAME = "gait_node"
 _D = GaitParams()
 PARAMS = [
     ("control_rate_hz", 200.0, "control tick rate (Hz); dt = 1/control_rate_hz, tick k stamped k*dt"),
-    ("autostart", True, "start walking at the first tick; else wait for /gait/start (std_srvs/Trigger)"),
+    ("autostart", True, f"start walking at the first tick; else wait for {topics.GAIT_START.name} (std_srvs/Trigger)"),
     ("lookahead_ticks", 0, "publish each reference this many ticks before ROS time reaches it (0..10); "
                            "1 suits a lockstep simulator, which buffers future commands; keep 0 in realtime"),
     ("start_subscribers", 0, "under use_sim_time: the first reference waits until every per-tick topic has this "
                              "many matched subscribers (1 = a recorder: no tick missing from its bag); a "
-                             "lockstep simulator re-publishes /clock meanwhile"),
+                             "lockstep simulator re-publishes its clock meanwhile"),
     ("step_lengths_m", list(_D.step_lengths_m), "forward distance of each landing from the previous one (m), one per step"),
     ("n_steps", 0, "if > 0: walk n_steps steps of step_length_m instead of step_lengths_m"),
     ("step_length_m", 0.30, "step length used with n_steps (m)"),
@@ -82,7 +83,7 @@ def _reference_templates(joint_names) -> dict:
     """CdrTemplates of the per-tick references (docs/interfaces.md): the joint trajectory point
     (positions, velocities, accelerations), the joint reference (positions, velocities; no
     effort), the support phase (one per phase), the upright pelvis pose (position), ZMP and CoM."""
-    from archie_description import cdr_template as cdr
+    from archie_interfaces import cdr_template as cdr
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header
@@ -105,25 +106,17 @@ def _reference_templates(joint_names) -> dict:
 
 
 def _make_node():
-    from geometry_msgs.msg import PointStamped, PoseStamped
     from rclpy.node import Node
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Header, String
+    from std_msgs.msg import String
     from std_srvs.srv import Trigger
-    from trajectory_msgs.msg import JointTrajectory
 
     from archie_description.model import load_model
-    from archie_description import ros_common
-    from archie_description.ros_common import (MatchWatch, declare_from_spec, lean_publisher, lean_subscription,
-                                               stamp_to_ns)
+    from archie_interfaces.ros_common import MatchWatch, declare_from_spec, publisher_for, stamp_to_ns, subscription_for
 
     from .leg_kinematics import IKError
     from .planner import plan_walk
     from .stream import ReferenceStream
 
-    stream_qos, latched_qos = ros_common.stream_qos(), ros_common.latched_qos()
-    clock_reader_qos = ros_common.clock_qos(reader=True)
 
     class GaitNode(Node):
         def __init__(self):
@@ -143,15 +136,15 @@ def _make_node():
             self.stream = ReferenceStream(self.plan, dt_ns)
             self.lookahead_ticks = int(values["lookahead_ticks"])
             self.joint_names = list(model.joint_names)
-            self.pub_traj = lean_publisher(self, JointTrajectory, "/gait/joint_trajectory", stream_qos)
-            self.pub_js = lean_publisher(self, JointState, "/gait/joint_reference", stream_qos)
-            self.pub_phase = lean_publisher(self, Header, "/gait/support_phase", stream_qos)
-            self.pub_pelvis = lean_publisher(self, PoseStamped, "/gait/pelvis_reference", stream_qos)
-            self.pub_zmp = lean_publisher(self, PointStamped, "/gait/zmp_reference", stream_qos)
-            self.pub_com = lean_publisher(self, PointStamped, "/gait/com_reference", stream_qos)
-            self.pub_state = self.create_publisher(String, "/gait/walk_state", latched_qos)
+            self.pub_traj = publisher_for(self, topics.GAIT_JOINT_TRAJECTORY)
+            self.pub_js = publisher_for(self, topics.GAIT_JOINT_REFERENCE)
+            self.pub_phase = publisher_for(self, topics.GAIT_SUPPORT_PHASE)
+            self.pub_pelvis = publisher_for(self, topics.GAIT_PELVIS_REFERENCE)
+            self.pub_zmp = publisher_for(self, topics.GAIT_ZMP_REFERENCE)
+            self.pub_com = publisher_for(self, topics.GAIT_COM_REFERENCE)
+            self.pub_state = self.create_publisher(String, topics.GAIT_WALK_STATE.name, topics.GAIT_WALK_STATE.publisher_qos())
             self.cdr = _reference_templates(self.joint_names)
-            self.create_service(Trigger, "/gait/start", self._on_start)
+            self.create_service(Trigger, topics.GAIT_START.name, self._on_start)
             self._tick_pubs = [self.pub_traj, self.pub_js, self.pub_phase, self.pub_pelvis, self.pub_zmp, self.pub_com]
             self.match_watch = MatchWatch(self, self._tick_pubs)
             self.state = None
@@ -164,17 +157,17 @@ def _make_node():
             self._last_clock_ns = None
             self.resent = 0
             if self.sim_time:
-                lean_subscription(self, Clock, "/clock", self._on_clock, clock_reader_qos)
+                subscription_for(self, topics.CLOCK, self._on_clock)
             else:
                 self.create_timer(dt_ns * 1e-9, lambda: self._on_time(self.get_clock().now().nanoseconds))
             self.get_logger().info(
                 f"planned {len(self.plan.footsteps) - 1} steps + closing step, {self.plan.duration_s:.2f} s at "
                 f"{1e9 / dt_ns:.1f} Hz ({'sim' if self.sim_time else 'wall'} time); "
-                f"{'autostart' if values['autostart'] else 'waiting for /gait/start'}")
+                f"{'autostart' if values['autostart'] else 'waiting for ' + topics.GAIT_START.name}")
 
         def _on_start(self, request, response):
             response.success, response.message = self.stream.request_start()
-            self.get_logger().info(f"/gait/start: {response.message}")
+            self.get_logger().info(f"{topics.GAIT_START.name}: {response.message}")
             return response
 
         def _publish_state(self, state: str):
@@ -194,14 +187,14 @@ def _make_node():
             if not self._subscribers_matched():  # nothing sent: the simulator's re-published /clock asks again
                 if not self._waiting_logged:
                     self._waiting_logged = True
-                    self.get_logger().info(f"/clock at {now_ns * 1e-9:.3f} s: waiting for {self.start_subscribers} "
+                    self.get_logger().info(f"{topics.CLOCK.name} at {now_ns * 1e-9:.3f} s: waiting for {self.start_subscribers} "
                                            f"matched subscriber(s) of every reference topic before the first")
                 return
             if now_ns == self._last_clock_ns:
                 refs = self.stream.resend(now_ns, self.lookahead_ticks)
                 if refs:
                     self.resent += len(refs)
-                    self.get_logger().info(f"/clock re-published at {now_ns * 1e-9:.3f} s (lockstep retry): "
+                    self.get_logger().info(f"{topics.CLOCK.name} re-published at {now_ns * 1e-9:.3f} s (lockstep retry): "
                                            f"re-sending ticks {refs[0].tick}..{refs[-1].tick}")
                 for ref in refs:
                     self._publish_reference(ref)
@@ -214,7 +207,7 @@ def _make_node():
                 self._publish_reference(ref)
 
         def _publish_reference(self, ref):
-            # serialized into templates (archie_description.cdr_template): publish(bytes) skips rclpy's conversion
+            # serialized into templates (archie_interfaces.cdr_template): publish(bytes) skips rclpy's conversion
             self._publish_state(ref.state)
             t, c = ref.stamp_ns, self.cdr
             self.pub_phase.publish(c["phase"][ref.phase].encode(t))
@@ -230,7 +223,7 @@ def _make_node():
 
 
 def main(args=None) -> int:
-    from archie_description.ros_common import spin_node
+    from archie_interfaces.ros_common import spin_node
     sys.exit(spin_node(_make_node, args))
 
 

@@ -1,1 +1,1 @@
-"""archie_sim: Archie hardware stand-in in pybullet, rosbag2 recorder and replay."""
+"""archie_sim: the Archie hardware stand-in (pybullet) behind standard ROS topics, and the clock."""

@@ -6,6 +6,7 @@ light feet make an explicit ankle damping above ~0.5 chatter at a 1 kHz physics 
 """
 from __future__ import annotations
 
+from archie_interfaces import topics
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -116,7 +117,7 @@ def param_spec() -> list[tuple[str, Any, str]]:
     d = SimConfig()
     spec = [
         ("physics_rate_hz", d.physics_rate_hz, "physics step rate (Hz); an integer multiple of control_rate_hz"),
-        ("control_rate_hz", d.control_rate_hz, "control tick rate (Hz): /clock, measurements, one command per tick"),
+        ("control_rate_hz", d.control_rate_hz, f"control tick rate (Hz): {topics.CLOCK.name}, measurements, one command per tick"),
     ]
     for jtype in JOINT_TYPES:
         spec.append((kp_param(jtype), d.kp_nm_per_rad[jtype], f"servo stiffness of the {jtype} joints (N m/rad)"))

@@ -14,7 +14,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
-from archie_description.model import LEGS
+from archie_interfaces import topics
+from archie_interfaces.vocabulary import LEGS, PELVIS_FRAME, WORLD_FRAME, sole_frame
 
 from .sim_frames import quat_xyzw_from_rot
 
@@ -28,42 +29,44 @@ def clock_msg(time_ns: int) -> Clock:
 
 
 class MeasurementMessages:
-    """The measurement messages of one tick, serialized (`encode`: {topic: CDR bytes}) into
-    templates (archie_description.cdr_template: no Python -> C conversion per publish).
+    """The measurement messages of one tick, serialized (`encode`: {topic name: CDR bytes})
+    into templates (archie_interfaces.cdr_template: no Python -> C conversion per publish).
     Covariances stay zero (unknown)."""
 
-    TOPICS = ("/clock", "/joint_states", *(f"/sim/{leg}_{kind}_wrench" for leg in LEGS for kind in ("foot", "ankle")),
-              "/sim/zmp", "/sim/pelvis_odometry")
+    TOPICS = tuple(t.name for t in (
+        topics.CLOCK, topics.JOINT_STATES,
+        *(t[leg] for leg in LEGS for t in (topics.SIM_FOOT_WRENCH, topics.SIM_ANKLE_WRENCH)),
+        topics.SIM_ZMP, topics.SIM_PELVIS_ODOMETRY))
 
     def __init__(self, joint_names):
-        from archie_description import cdr_template as cdr
+        from archie_interfaces import cdr_template as cdr
 
         odometry = Odometry()
-        odometry.header.frame_id = "world"
-        odometry.child_frame_id = "pelvis"
+        odometry.header.frame_id = WORLD_FRAME
+        odometry.child_frame_id = PELVIS_FRAME
         self._cdr = {
-            "/clock": cdr.CdrTemplate(Clock(), [], stamp_field="clock"),
-            "/joint_states": cdr.joint_state_template(joint_names),
-            **{f"/sim/{leg}_{kind}_wrench": cdr.wrench_stamped_template(f"{leg}_sole")
-               for leg in LEGS for kind in ("foot", "ankle")},
-            "/sim/zmp": cdr.point_stamped_template("world"),
-            "/sim/pelvis_odometry": cdr.CdrTemplate(odometry, [
+            topics.CLOCK.name: cdr.CdrTemplate(Clock(), [], stamp_field="clock"),
+            topics.JOINT_STATES.name: cdr.joint_state_template(joint_names),
+            **{t[leg].name: cdr.wrench_stamped_template(sole_frame(leg))
+               for leg in LEGS for t in (topics.SIM_FOOT_WRENCH, topics.SIM_ANKLE_WRENCH)},
+            topics.SIM_ZMP.name: cdr.point_stamped_template(WORLD_FRAME),
+            topics.SIM_PELVIS_ODOMETRY.name: cdr.CdrTemplate(odometry, [
                 *(f"pose.pose.position.{c}" for c in "xyz"), *(f"pose.pose.orientation.{c}" for c in "xyzw"),
                 *(f"twist.twist.linear.{c}" for c in "xyz"), *(f"twist.twist.angular.{c}" for c in "xyz")]),
         }
 
     def encode(self, m) -> dict[str, bytes]:
-        """{topic: serialized message} of SimMeasurement `m`, /clock first (as TOPICS)."""
+        """{topic name: serialized message} of SimMeasurement `m`, /clock first (as TOPICS)."""
         t, cdr = m.time_ns, self._cdr
-        out = {"/clock": cdr["/clock"].encode(t),
-               "/joint_states": cdr["/joint_states"].encode(
+        out = {topics.CLOCK.name: cdr[topics.CLOCK.name].encode(t),
+               topics.JOINT_STATES.name: cdr[topics.JOINT_STATES.name].encode(
                    t, np.concatenate([m.q_rad, m.qd_rad_s, m.tau_applied_nm]).tolist())}
         for leg in LEGS:
-            for kind, w in (("foot", m.foot_wrench_contact[leg]), ("ankle", m.foot_wrench_ankle[leg])):
-                topic = f"/sim/{leg}_{kind}_wrench"
-                out[topic] = cdr[topic].encode(t, np.asarray(w, dtype=float).tolist())
-        out["/sim/zmp"] = cdr["/sim/zmp"].encode(t, np.asarray(m.zmp_in_world_m, dtype=float).tolist())
-        out["/sim/pelvis_odometry"] = cdr["/sim/pelvis_odometry"].encode(t, _odometry_values(m))
+            for topic, w in ((topics.SIM_FOOT_WRENCH[leg], m.foot_wrench_contact[leg]),
+                             (topics.SIM_ANKLE_WRENCH[leg], m.foot_wrench_ankle[leg])):
+                out[topic.name] = cdr[topic.name].encode(t, np.asarray(w, dtype=float).tolist())
+        out[topics.SIM_ZMP.name] = cdr[topics.SIM_ZMP.name].encode(t, np.asarray(m.zmp_in_world_m, dtype=float).tolist())
+        out[topics.SIM_PELVIS_ODOMETRY.name] = cdr[topics.SIM_PELVIS_ODOMETRY.name].encode(t, _odometry_values(m))
         return out
 
 

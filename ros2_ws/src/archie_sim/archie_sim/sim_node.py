@@ -24,16 +24,13 @@ import numpy as np
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, WrenchStamped
-from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from archie_description.model import LEGS, load_model
-from archie_description.ros_common import (MatchWatch, clock_qos, declare_from_spec, end_spin, latched_qos, lean_publisher,
-                                          lean_subscription, reorder_joints, spin_node, stamp_to_ns, stream_qos)
+from archie_interfaces import topics
+from archie_interfaces.ros_common import (MatchWatch, declare_from_spec, end_spin, publisher_for, reorder_joints,
+                                          spin_node, stamp_to_ns, subscription_for)
 
 from . import sim_messages as msgs
 from .sim_config import TIME_MODES, SimConfig, param_spec
@@ -41,21 +38,19 @@ from .sim_core import SimCore
 
 EXIT_OK, EXIT_BAD_PARAMS, EXIT_FELL, EXIT_LOCKSTEP_TIMEOUT = 0, 2, 3, 4
 
-STREAM_QOS, CLOCK_QOS, LATCHED_QOS = stream_qos(), clock_qos(), latched_qos()
-COMMAND_QOS = stream_qos(reader=True)
 
 NODE_SPEC = [
     ("time_mode", "lockstep", "lockstep (advance a tick when its command arrived) or realtime (wall-clock paced)"),
     ("duration_s", 0.0, "end the run after this much sim time (s); 0 = run until SIGINT"),
     ("lockstep_timeout_s", 30.0, "lockstep: fail the run (exit 4) after waiting this long (wall s) for a command"),
-    ("clock_republish_period_s", 0.5, "lockstep: re-publish /clock this often (wall s) while waiting"),
-    ("status_period_s", 1.0, "publish /sim/status every this much sim time (s)"),
-    ("start_wait_s", 10.0, "wait up to this long (wall s) for start_clock_subscribers matched /clock "
+    ("clock_republish_period_s", 0.5, f"lockstep: re-publish {topics.CLOCK.name} this often (wall s) while waiting"),
+    ("status_period_s", 1.0, f"publish {topics.SIM_STATUS.name} every this much sim time (s)"),
+    ("start_wait_s", 10.0, "wait up to this long (wall s) for start_clock_subscribers matched clock "
                            "subscribers (and, in lockstep, a matched command publisher) before tick 0"),
-    ("start_clock_subscribers", 1, "matched /clock subscriptions to wait for before tick 0 (the walk: 5, "
-                                   "every node's; a reader not yet matched would miss tick 0)"),
-    ("start_status_subscribers", 0, "matched /sim/status subscriptions to wait for before tick 0 (the walk: 2, "
-                                    "the recorder and the live monitor)"),
+    ("start_clock_subscribers", 1, f"matched {topics.CLOCK.name} subscriptions to wait for before tick 0 (one per node under "
+                                   "use_sim_time and the recorder: a reader not yet matched would miss tick 0)"),
+    ("start_status_subscribers", 0, f"matched {topics.SIM_STATUS.name} subscriptions to wait for before tick 0 (e.g. a recorder "
+                                    "and a live monitor)"),
     ("start_grace_s", 0.5, "then wait this long (wall s) more for the other subscribers' discovery"),
     ("start_subscribers", 0, "before tick 0 also wait (up to start_wait_s) until every measurement topic has "
                              "this many matched subscribers (1 = a recorder: no tick missing from its bag)"),
@@ -83,19 +78,17 @@ class SimNode(Node):
 
         # No QoS event handlers (each adds waitables to every executor wait, measurable per
         # tick); MatchWatch reports unmatched peers instead.
-        def pub(msg_type, topic, qos):
-            return lean_publisher(self, msg_type, topic, qos)
-        self.pub_clock = pub(ClockMsg, "/clock", CLOCK_QOS)
-        self.pub_js = pub(JointState, "/joint_states", STREAM_QOS)
-        self.pub_wrench = {t: pub(WrenchStamped, t, STREAM_QOS)
-                           for leg in LEGS for t in (f"/sim/{leg}_foot_wrench", f"/sim/{leg}_ankle_wrench")}
-        self.pub_zmp = pub(PointStamped, "/sim/zmp", STREAM_QOS)
-        self.pub_odom = pub(Odometry, "/sim/pelvis_odometry", STREAM_QOS)
-        self.pub_status = pub(DiagnosticArray, "/sim/status", STREAM_QOS)
-        self.pub_urdf = pub(String, "/robot_description", LATCHED_QOS)
+        self.pub_clock = publisher_for(self, topics.CLOCK)
+        self.pub_js = publisher_for(self, topics.JOINT_STATES)
+        self.pub_wrench = {t[leg].name: publisher_for(self, t[leg])
+                           for leg in LEGS for t in (topics.SIM_FOOT_WRENCH, topics.SIM_ANKLE_WRENCH)}
+        self.pub_zmp = publisher_for(self, topics.SIM_ZMP)
+        self.pub_odom = publisher_for(self, topics.SIM_PELVIS_ODOMETRY)
+        self.pub_status = publisher_for(self, topics.SIM_STATUS)
+        self.pub_urdf = publisher_for(self, topics.ROBOT_DESCRIPTION)
         self.out = msgs.MeasurementMessages(self.model.joint_names)
         self.pub_urdf.publish(String(data=self.core.urdf_text))
-        self.sub_cmd = lean_subscription(self, JointState, "/archie/joint_command", self.on_command, COMMAND_QOS)
+        self.sub_cmd = subscription_for(self, topics.JOINT_COMMAND, self.on_command)
         self.match_watch = MatchWatch(self, [self.sub_cmd, self.pub_clock, self.pub_js, *self.pub_wrench.values(),
                                              self.pub_zmp, self.pub_odom, self.pub_status])
 
@@ -169,10 +162,10 @@ class SimNode(Node):
                              if pub.get_subscription_count() < self.p["start_subscribers"]]
                     self.get_logger().warning(
                         f"start: after {self.p['start_wait_s']} s {self.pub_clock.get_subscription_count()} of "
-                        f"{self.p['start_clock_subscribers']} /clock subscribers, "
+                        f"{self.p['start_clock_subscribers']} {topics.CLOCK.name} subscribers, "
                         f"{self.sub_cmd.get_publisher_count()} command publishers, "
                         f"{self.pub_status.get_subscription_count()} of {self.p['start_status_subscribers']} "
-                        f"/sim/status subscribers and fewer than "
+                        f"{topics.SIM_STATUS.name} subscribers and fewer than "
                         f"{self.p['start_subscribers']} subscriber(s) of {short} matched; starting anyway")
                     self.t_ready = now - self.p["start_grace_s"]
             if self.t_ready is not None and now - self.t_ready >= self.p["start_grace_s"]:
@@ -184,7 +177,7 @@ class SimNode(Node):
                              f"{self.core.time_ns * 1e-9:.3f} s within {self.p['lockstep_timeout_s']} s")
             elif now - self.t_clock_sent >= self.p["clock_republish_period_s"]:
                 self.get_logger().info(f"lockstep retry: no command stamped {self.core.time_ns * 1e-9:.3f} s for "
-                                       f"{now - self.t_clock_sent:.2f} s; re-publishing /clock")
+                                       f"{now - self.t_clock_sent:.2f} s; re-publishing {topics.CLOCK.name}")
                 self.pub_clock.publish(msgs.clock_msg(self.core.time_ns))
                 self.t_clock_sent = now
 
@@ -217,7 +210,7 @@ class SimNode(Node):
             cmd = self._parse(msg)
         except ValueError as exc:
             self.dropped += 1
-            self.get_logger().warning(f"/archie/joint_command stamped {t_ns * 1e-9:.3f} s dropped: {exc}")
+            self.get_logger().warning(f"{topics.JOINT_COMMAND.name} stamped {t_ns * 1e-9:.3f} s dropped: {exc}")
             return
         if not self.lockstep:
             self.core.set_command(*cmd)
@@ -230,14 +223,14 @@ class SimNode(Node):
             return
         if t_ns % self.dt_ns != 0:
             self.dropped += 1
-            self.get_logger().warning(f"/archie/joint_command stamped {t_ns} ns dropped: not a tick time "
+            self.get_logger().warning(f"{topics.JOINT_COMMAND.name} stamped {t_ns} ns dropped: not a tick time "
                                       f"(multiple of {self.dt_ns} ns)")
             return
         if len(self.pending) < 1000:
             self.pending[t_ns] = cmd
         else:
             self.dropped += 1
-            self.get_logger().warning(f"/archie/joint_command stamped {t_ns * 1e-9:.3f} s dropped: 1000 future "
+            self.get_logger().warning(f"{topics.JOINT_COMMAND.name} stamped {t_ns * 1e-9:.3f} s dropped: 1000 future "
                                       f"commands already wait for tick {self.core.time_ns * 1e-9:.3f} s")
         while not self.finished and self.core.time_ns in self.pending:
             self.core.set_command(*self.pending.pop(self.core.time_ns))
@@ -276,13 +269,13 @@ class SimNode(Node):
     def _publish(self, m) -> None:
         self.last_measure = m
         cdr = self.out.encode(m)  # serialized messages: publish(bytes) skips rclpy's conversion
-        self.pub_clock.publish(cdr["/clock"])  # first: it releases the next command
+        self.pub_clock.publish(cdr[topics.CLOCK.name])  # first: it releases the next command
         self.t_clock_sent = time.monotonic()
-        self.pub_js.publish(cdr["/joint_states"])
+        self.pub_js.publish(cdr[topics.JOINT_STATES.name])
         for topic, pub in self.pub_wrench.items():
             pub.publish(cdr[topic])
-        self.pub_zmp.publish(cdr["/sim/zmp"])
-        self.pub_odom.publish(cdr["/sim/pelvis_odometry"])
+        self.pub_zmp.publish(cdr[topics.SIM_ZMP.name])
+        self.pub_odom.publish(cdr[topics.SIM_PELVIS_ODOMETRY.name])
 
     def real_time_factor(self) -> float:
         if self.t_start is None:

@@ -16,6 +16,7 @@ lockstep also at least one reference and command message per stepped tick).
 """
 from __future__ import annotations
 
+from archie_interfaces import topics
 import argparse
 import json
 import os
@@ -186,6 +187,17 @@ def _log_tails(log_dir: Path, names=("sim", "gait", "torque", "recorder"), lines
     return "\n".join(out)
 
 
+def monitor_waits() -> list[str]:
+    """The live monitor's start condition: every node's endpoints discovered ('[pub:]TOPIC=N':
+    N subscribers, or with pub: N publishers). The gait plans in its constructor and can come
+    up last."""
+    subs = {topics.JOINT_STATES: 1, topics.GAIT_JOINT_TRAJECTORY: 2, topics.JOINT_COMMAND: 1,
+            topics.SIM_PELVIS_ODOMETRY: 1, topics.SIM_STATUS: 2}
+    pubs = {topics.GAIT_JOINT_TRAJECTORY: 1, topics.GAIT_SUPPORT_PHASE: 1, topics.GAIT_PELVIS_REFERENCE: 1,
+            topics.JOINT_COMMAND: 1}
+    return [f"{t.name}={n}" for t, n in subs.items()] + [f"pub:{t.name}={n}" for t, n in pubs.items()]
+
+
 def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path) -> dict[str, dict]:
     """Parameter files for the four nodes (ROS params-file layout)."""
     lengths = a.step_length * a.steps if len(a.step_length) == 1 else a.step_length
@@ -197,15 +209,14 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
             # realtime does not wait for commands: give DDS discovery of the new participant
             # (about 2.5 s seen here) time before tick 0, or the first seconds run on held commands
             "start_grace_s": 0.5 if a.time_mode == "lockstep" else 5.0,
-            # the recorder must have matched every measurement topic before tick 0 (a loaded
-            # machine took longer than start_grace_s: the bag missed the first 2.3 s)
+            # the recorder has matched every measurement topic before tick 0 (discovery can take
+            # longer than start_grace_s on a loaded machine)
             "start_subscribers": 1, "start_wait_s": 60.0,
-            # every /clock reader matched before tick 0: gait (its own and rclpy's time source),
+            # every clock reader matched before tick 0: gait (its own and rclpy's time source),
             # torque (time source), recorder (recorded and time source); a reader discovered but
-            # not matched missed tick 0 and cost start-up retries (seen: 4, 2 s)
+            # not yet matched would miss tick 0 and cost start-up retries
             "start_clock_subscribers": 5,
-            # and both /sim/status readers, the recorder and the live monitor (which once missed
-            # the first status: 9 of the bag's 10)
+            # and both status readers, the recorder and the live monitor
             "start_status_subscribers": 2}}},
         "gait": {"gait_node": {"ros__parameters": {
             **sim_time, "autostart": True, "step_lengths_m": [float(x) for x in lengths],
@@ -268,12 +279,9 @@ def main(argv=None) -> int:
         procs.start("torque", "torque_node", files["torque"])
         procs.start("gait", "gait_node", files["gait"])
         monitor = procs.start_cmd("monitor", [
-            sys.executable, "-m", "archie_sim.walk_monitor", "--ready", str(run / "logs" / "ready"),
+            sys.executable, "-m", "archie_bringup.walk_monitor", "--ready", str(run / "logs" / "ready"),
             "--out", str(live_path), "--timeout", "60", "--wait",
-            # every node's endpoints: the gait plans in its constructor and can come up last
-            "/joint_states=1", "/gait/joint_trajectory=2", "/archie/joint_command=1", "/sim/pelvis_odometry=1", "/sim/status=2",
-            "pub:/gait/joint_trajectory=1", "pub:/gait/support_phase=1", "pub:/gait/pelvis_reference=1",
-            "pub:/archie/joint_command=1"])
+            *monitor_waits()])
         _wait_ready(run / "logs" / "ready", monitor, 90.0)
         t0 = time.monotonic()
         cpu_start = procs.cpu_seconds()
@@ -302,7 +310,7 @@ def main(argv=None) -> int:
               f"{_log_tails(run / 'logs')}", file=sys.stderr)
         return EXIT_PIPELINE_FAILED
 
-    from .bag_reader import BagError
+    from archie_bags.reader import BagError
     try:
         summary = run_summary(bag_dir, run / "analysis", analysis=not a.no_analysis, wall_time_s=wall)
     except BagError as exc:

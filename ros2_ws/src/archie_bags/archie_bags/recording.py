@@ -7,8 +7,8 @@ from typing import Callable, Sequence
 
 from rosbags.interfaces import Qos
 
-from .bag_topics import topic_qos, to_rosbags_qos
-from .bag_writer import BagWriter
+from archie_interfaces.topics import topic_qos
+from .writer import BagWriter
 
 
 class Recorder:
@@ -28,7 +28,7 @@ class Recorder:
             return
         if not self.writer.has_topic(topic):
             profiles = list(self._offered_qos(topic)) if self._offered_qos else []
-            self.writer.add_topic(topic, self.topics[topic], profiles or [to_rosbags_qos(topic_qos(topic))])
+            self.writer.add_topic(topic, self.topics[topic], profiles or [topic_qos(topic).to_rosbags()])
         self.writer.write_raw(topic, receive_time_ns, cdr)
         self.received[topic] += 1
 

@@ -7,16 +7,16 @@ run drains the pending messages and closes the bag complete (metadata.yaml writt
 """
 from __future__ import annotations
 
-import importlib
 import signal
 import sys
 import time
 from datetime import datetime
 from pathlib import Path
 
-from .bag_recording import Recorder
-from .bag_topics import SUITE_TOPICS, parse_topic_spec, topic_qos
-from .bag_writer import STORAGES, BagWriteError
+from archie_interfaces.topics import SUITE_TOPICS, message_class, parse_topic_spec, topic_qos
+
+from .recording import Recorder
+from .writer import STORAGES, BagWriteError
 
 PARAMS = [
     ("topics", list(SUITE_TOPICS), "topics to record: '/name' (suite topic) or '/name:pkg/msg/Type'"),
@@ -24,28 +24,6 @@ PARAMS = [
     ("storage", "mcap", "storage plugin: mcap or sqlite3"),
     ("drain_timeout_s", 2.0, "at shutdown, wall seconds to keep taking pending messages (0..30)"),
 ]
-
-
-def message_class(msgtype: str):
-    """rclpy message class for 'pkg/msg/Type'."""
-    pkg, _, name = msgtype.split("/")
-    try:
-        return getattr(importlib.import_module(f"{pkg}.msg"), name)
-    except (ImportError, AttributeError):
-        raise ValueError(f"message type {msgtype} is not installed") from None
-
-
-def rclpy_qos(q, keep_all: bool = False):
-    """rclpy QoSProfile of a TopicQos; keep_all: reader-side KEEP_ALL history (the recorder's
-    DDS reader buffers every sample, so a slow Python callback never overwrites one)."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    keep_all = keep_all or q.history == "keep_all"
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
-        depth=q.depth,
-        reliability=ReliabilityPolicy.BEST_EFFORT if q.reliability == "best_effort" else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if q.durability == "transient_local" else DurabilityPolicy.VOLATILE,
-    )
 
 
 def _qos_time(duration):
@@ -70,7 +48,7 @@ def offered_profiles(node, topic: str):
 def _make_node():
     from rclpy.node import Node
 
-    from archie_description.ros_common import MatchWatch, declare_from_spec, end_spin, executor_kind, lean_subscription, take_all
+    from archie_interfaces.ros_common import MatchWatch, declare_from_spec, end_spin, executor_kind, lean_subscription, take_all
 
     class RecorderNode(Node):
         def __init__(self):
@@ -109,7 +87,7 @@ def _make_node():
                 return record
 
             self._subs = {topic: lean_subscription(self, cls, topic, recorder_for(topic),
-                                                   rclpy_qos(topic_qos(topic), keep_all=True), raw=True)
+                                                   topic_qos(topic).to_rclpy(keep_all=True), raw=True)
                           for topic, cls in classes.items()}
             self.match_watch = MatchWatch(self, self._subs.values())
             # SIGINT/SIGTERM set exit_code: spin_node stops between two callbacks, so the rclpy
@@ -163,7 +141,7 @@ def _make_node():
 
 
 def main(args=None) -> None:
-    from archie_description.ros_common import spin_node
+    from archie_interfaces.ros_common import spin_node
     sys.exit(spin_node(_make_node, args))
 
 

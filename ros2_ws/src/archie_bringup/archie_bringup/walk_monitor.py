@@ -4,7 +4,7 @@ over DDS, independently of the recorder, and on SIGINT writes what it saw to JSO
 needs no 200 Hz odometry subscription) and how many status messages arrived.
 The walk command compares these live numbers with the analysis of the bag.
 
-    python -m archie_sim.walk_monitor --ready FILE --out FILE --wait [pub:]TOPIC=N [...]
+    python -m archie_bringup.walk_monitor --ready FILE --out FILE --wait [pub:]TOPIC=N [...]
 
 `TOPIC=N` waits for N subscribers of TOPIC, `pub:TOPIC=N` for N publishers.
 """
@@ -16,10 +16,10 @@ import sys
 import time
 from pathlib import Path
 
-from archie_description.ros_common import lean_subscription, spin_node
+from archie_interfaces import topics
+from archie_interfaces.ros_common import spin_node, subscription_for
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 
 class WalkMonitor(Node):
@@ -28,9 +28,8 @@ class WalkMonitor(Node):
         self.ready, self.out, self.wait = ready, out, wait
         self.deadline = time.monotonic() + timeout_s
         self.status: dict[str, str] = {}
-        self.counts = {"/sim/status": 0}
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        lean_subscription(self, DiagnosticArray, "/sim/status", self._status, qos)
+        self.counts = {topics.SIM_STATUS.name: 0}
+        subscription_for(self, topics.SIM_STATUS, self._status)
         self._timer = self.create_timer(0.05, self._check_graph)
 
     def _check_graph(self):
@@ -45,7 +44,7 @@ class WalkMonitor(Node):
             self._timer.cancel()
 
     def _status(self, msg: DiagnosticArray):
-        self.counts["/sim/status"] += 1
+        self.counts[topics.SIM_STATUS.name] += 1
         for st in msg.status:
             self.status.update({kv.key: kv.value for kv in st.values})
 

@@ -13,7 +13,7 @@ import sys
 from datetime import datetime, timezone
 from pathlib import Path
 
-from .bag_reader import BagError, cli_errors, open_bag
+from .reader import BagError, cli_errors, open_bag
 
 
 def topic_stats(bag) -> dict[str, dict]:

@@ -4,7 +4,7 @@
 - `reorder_joints`: validate a (names, values) pair against the model joint order.
 - `spin_node`, `make_executor`, `end_spin`: init, spin (rclpy's EventsExecutor where
   available), clean shutdown on SIGINT/SIGTERM or when the node calls `end_spin`.
-- `stream_qos`, `clock_qos`, `latched_qos`: the QoS of docs/interfaces.md, defined once.
+- `publisher_for`, `subscription_for`: endpoints of a contract topic (archie_interfaces.topics).
 - `lean_publisher`, `lean_subscription`, `MatchWatch`: per-tick endpoints without rclpy's
   default QoS-event handlers (each adds a waitable that every executor wait rebuilds: a large
   share of a node's CPU at 200 Hz), and a 1 Hz check that warns instead when a discovered
@@ -20,44 +20,6 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 
-# History depth of the per-tick streams and /clock: a writer keeps its last 2000 samples (10 s
-# at 200 Hz) for a reliable reader that falls behind. Measured: with 100, a recorder stopped
-# for 0.3 s mid-walk lost about 60 messages per topic (one walk in about 15 lost 10 without
-# being stopped); with 2000 a stop of 0.8 s lost none.
-STREAM_DEPTH = 2000
-
-
-# The control nodes' own subscriptions keep less: a node that falls behind (realtime mode)
-# should not work through seconds of stale ticks. Depth does not take part in QoS matching.
-READER_DEPTH, CLOCK_READER_DEPTH = 100, 10
-
-
-def _reliable_volatile(depth: int):
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                      history=HistoryPolicy.KEEP_LAST, depth=depth)
-
-
-def stream_qos(reader: bool = False):
-    """Recorded / lock-stepped streams: reliable, volatile, keep_last STREAM_DEPTH for the
-    publishers, READER_DEPTH for a control node's subscription (docs/interfaces.md)."""
-    return _reliable_volatile(READER_DEPTH if reader else STREAM_DEPTH)
-
-
-def clock_qos(reader: bool = False):
-    """/clock: as stream_qos for the publisher (the recorder reads it reliably),
-    CLOCK_READER_DEPTH for a node's subscription (rclpy's time source subscribes best effort,
-    depth 1)."""
-    return _reliable_volatile(CLOCK_READER_DEPTH if reader else STREAM_DEPTH)
-
-
-def latched_qos():
-    """Latched topics (/robot_description, /gait/walk_state): reliable, transient local, depth 1."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                      history=HistoryPolicy.KEEP_LAST, depth=1)
-
-
 def lean_publisher(node, msg_type, topic: str, qos):
     """create_publisher without the default QoS-event handlers (see MatchWatch)."""
     from rclpy.event_handler import PublisherEventCallbacks
@@ -70,6 +32,18 @@ def lean_subscription(node, msg_type, topic: str, callback, qos, raw: bool = Fal
     from rclpy.event_handler import SubscriptionEventCallbacks
     return node.create_subscription(msg_type, topic, callback, qos, raw=raw, callback_group=callback_group,
                                     event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+
+
+def publisher_for(node, topic):
+    """Lean publisher of a contract topic (archie_interfaces.topics): its type and offered QoS."""
+    return lean_publisher(node, topic.msg_class(), topic.name, topic.publisher_qos())
+
+
+def subscription_for(node, topic, callback, raw: bool = False, qos=None):
+    """Lean subscription of a contract topic: its type and a control node's reader QoS
+    (`topic.reader_qos()`) unless `qos` is given."""
+    return lean_subscription(node, topic.msg_class(), topic.name, callback,
+                             qos if qos is not None else topic.reader_qos(), raw=raw)
 
 
 def take_all(subscription, limit: int = 1000) -> list:

@@ -1,6 +1,7 @@
 """analyze_bag: one bag in, figures + CSVs + summary.json + report.md out (ROS-free)."""
 from __future__ import annotations
 
+from archie_interfaces import topics
 import json
 import math
 import time
@@ -9,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bag_reader import BagError, open_bag
-from ..bag_topics import SUITE_TOPICS
+from archie_bags.reader import BagError, open_bag
+from archie_interfaces.topics import SUITE_TOPICS
 from .kinematics import LEGS, PinocchioRobot
 from .series import (absmax, joint_matrix, match_stamps, odometry_pose, point_xyz, pose_stamped, rms, take,
                      unique_by_stamp, wrench6)
@@ -19,9 +20,9 @@ from .tables import export_csv, read_tables
 from .torques import recompute_torques
 
 # Topics the analysis cannot do without (each feeds a figure and a summary field).
-REQUIRED_TOPICS = ("/joint_states", "/gait/joint_reference", "/archie/joint_command", "/sim/pelvis_odometry",
-                   "/sim/left_foot_wrench", "/sim/right_foot_wrench", "/sim/zmp", "/gait/zmp_reference",
-                   "/dynamics/zmp")
+REQUIRED_TOPICS = (topics.JOINT_STATES.name, topics.GAIT_JOINT_REFERENCE.name, topics.JOINT_COMMAND.name, topics.SIM_PELVIS_ODOMETRY.name,
+                   topics.SIM_FOOT_WRENCH['left'].name, topics.SIM_FOOT_WRENCH['right'].name, topics.SIM_ZMP.name, topics.GAIT_ZMP_REFERENCE.name,
+                   topics.DYNAMICS_ZMP.name)
 DEFAULT_MARGIN_BOUND_M = 0.02
 CONTACT_FORCE_FRACTION = 0.01     # a foot supports when Fz > 1 % of the robot's weight ...
 CONTACT_HEIGHT_M = 0.001          # ... or when its sole lies flat within 1 mm of the ground
@@ -65,8 +66,8 @@ def _check_topics(bag, allow_missing: bool) -> list[str]:
     if missing and not allow_missing:
         raise BagError(f"bag {bag.path}: missing topics needed by the analysis: {', '.join(missing)} "
                        "(use --allow-missing for a partial analysis)")
-    if "/joint_states" in missing:
-        raise BagError(f"bag {bag.path}: no /joint_states messages: nothing to analyse")
+    if topics.JOINT_STATES.name in missing:
+        raise BagError(f"bag {bag.path}: no {topics.JOINT_STATES.name} messages: nothing to analyse")
     if missing:
         warnings.append(f"missing topics (their figures and numbers are left out): {', '.join(missing)}")
     return warnings
@@ -87,7 +88,7 @@ def _aligned(tables, topic, stamps_ns, tol_ns, getter):
 
 def _status(tables) -> dict:
     """fell / real-time factor / missed commands from /sim/status (DiagnosticArray)."""
-    tab = tables.get("/sim/status")
+    tab = tables.get(topics.SIM_STATUS.name)
     res = {"fell": None, "fall_time_ns": None, "real_time_factor": None, "missed_commands": None,
            "fall_message": ""}
     if tab is None or tab.n == 0:
@@ -130,7 +131,7 @@ def _status(tables) -> dict:
 def build_run(tables, robot: PinocchioRobot, contact_force_n: float, contact_height_m: float = CONTACT_HEIGHT_M) -> Run:
     model = robot.model
     names = model.joint_names
-    js = tables["/joint_states"]
+    js = tables[topics.JOINT_STATES.name]
     stamps, q, qd, tau = unique_by_stamp(js.stamps_ns(), joint_matrix(js, "position", names),
                                          joint_matrix(js, "velocity", names), joint_matrix(js, "effort", names))
     n = len(stamps)
@@ -140,24 +141,24 @@ def build_run(tables, robot: PinocchioRobot, contact_force_n: float, contact_hei
     nan_j = np.full((n, len(names)), np.nan)
     nan3 = np.full((n, 3), np.nan)
 
-    q_ref = _aligned(tables, "/gait/joint_reference", stamps, tol, lambda t: joint_matrix(t, "position", names))
-    tau_ff = _aligned(tables, "/archie/joint_command", stamps, tol, lambda t: joint_matrix(t, "effort", names))
-    odom = _aligned(tables, "/sim/pelvis_odometry", stamps, tol, odometry_pose)
+    q_ref = _aligned(tables, topics.GAIT_JOINT_REFERENCE.name, stamps, tol, lambda t: joint_matrix(t, "position", names))
+    tau_ff = _aligned(tables, topics.JOINT_COMMAND.name, stamps, tol, lambda t: joint_matrix(t, "effort", names))
+    odom = _aligned(tables, topics.SIM_PELVIS_ODOMETRY.name, stamps, tol, odometry_pose)
     pelvis_pos, pelvis_quat = odom if odom is not None else (nan3, np.full((n, 4), np.nan))
-    pref = _aligned(tables, "/gait/pelvis_reference", stamps, tol, lambda t: pose_stamped(t)[0])
+    pref = _aligned(tables, topics.GAIT_PELVIS_REFERENCE.name, stamps, tol, lambda t: pose_stamped(t)[0])
     wrench = {}
     for leg in LEGS:
-        w = _aligned(tables, f"/sim/{leg}_foot_wrench", stamps, tol, wrench6)
+        w = _aligned(tables, topics.SIM_FOOT_WRENCH[leg].name, stamps, tol, wrench6)
         wrench[leg] = w if w is not None else np.full((n, 6), np.nan)
     zmp = {}
-    for src, topic in (("planned", "/gait/zmp_reference"), ("dynamics", "/dynamics/zmp"), ("measured", "/sim/zmp")):
+    for src, topic in (("planned", topics.GAIT_ZMP_REFERENCE.name), ("dynamics", topics.DYNAMICS_ZMP.name), ("measured", topics.SIM_ZMP.name)):
         z = _aligned(tables, topic, stamps, tol, point_xyz)
         if z is not None:
             zmp[src] = z
-    com_ref = _aligned(tables, "/gait/com_reference", stamps, tol, point_xyz)
+    com_ref = _aligned(tables, topics.GAIT_COM_REFERENCE.name, stamps, tol, point_xyz)
     phase = []
-    if "/gait/support_phase" in tables and tables["/gait/support_phase"].n:
-        tab = tables["/gait/support_phase"]  # by header stamp, one per stamp (a re-sent tick counts once)
+    if topics.GAIT_SUPPORT_PHASE.name in tables and tables[topics.GAIT_SUPPORT_PHASE.name].n:
+        tab = tables[topics.GAIT_SUPPORT_PHASE.name]  # by header stamp, one per stamp (a re-sent tick counts once)
         s_phase, row = unique_by_stamp(np.asarray(tab.stamps_ns()), np.arange(tab.n))
         frames = tab.text_column("frame_id")
         phase = [frames[int(row[i])] if i >= 0 else "" for i in match_stamps(stamps, s_phase, tol)]
@@ -227,9 +228,9 @@ def summarize(run: Run, bag, status: dict, margin_bound_m: float, contact_force_
     names = run.joint_names
     p0, p1 = _first_last(run.pelvis_pos)
     c0, c1 = _first_last(run.com_meas)
-    fell, fell_source = status["fell"], "/sim/status"
+    fell, fell_source = status["fell"], topics.SIM_STATUS.name
     if fell is None:          # no status topic: the simulator's default thresholds on the pelvis
-        fell_source = "pelvis height < 0.35 m or tilt > 0.6 rad (no /sim/status)"
+        fell_source = f"pelvis height < 0.35 m or tilt > 0.6 rad (no {topics.SIM_STATUS.name})"
         z = run.pelvis_pos[:, 2]
         qz = run.pelvis_quat
         tilt = 2 * np.arcsin(np.clip(np.hypot(qz[:, 0], qz[:, 1]), 0, 1))

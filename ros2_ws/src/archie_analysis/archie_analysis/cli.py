@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..bag_reader import cli_errors
+from archie_bags.reader import cli_errors
 from .core import DEFAULT_MARGIN_BOUND_M
 
 

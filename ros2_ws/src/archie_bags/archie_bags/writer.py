@@ -14,7 +14,8 @@ from rosbags.interfaces import Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from .bag_topics import TopicQos, to_rosbags_qos, topic_qos
+from archie_interfaces.qos import TopicQos
+from archie_interfaces.topics import topic_qos
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 _TYPESTORE = None
@@ -46,7 +47,7 @@ class BagWriter:
         self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
         # a non-empty custom_data map: rosbag2 (yaml-cpp) decodes custom_data as a map, and the
         # rosbags default for none is `custom_data: null`
-        self._writer.set_custom_data("archie_writer", "archie_sim.bag_writer (rosbags)")
+        self._writer.set_custom_data("archie_writer", "archie_bags.writer (rosbags)")
         self._writer.open()
         self._connections: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
@@ -69,7 +70,7 @@ class BagWriter:
             raise BagWriteError(f"topic {topic} registered twice")
         if qos is None:
             qos = topic_qos(topic)
-        profiles = [to_rosbags_qos(qos)] if isinstance(qos, TopicQos) else list(qos)
+        profiles = [qos.to_rosbags()] if isinstance(qos, TopicQos) else list(qos)
         if msgdef is None and msgtype not in self.typestore.fielddefs:
             raise BagWriteError(f"message type {msgtype} of topic {topic} is not a ROS 2 Jazzy type")
         kwargs = {"msgdef": msgdef, "rihs01": rihs01} if msgdef is not None else {"typestore": self.typestore}

@@ -12,7 +12,9 @@ import struct
 from dataclasses import dataclass
 from typing import Iterable, Iterator
 
-from .bag_topics import TopicQos, from_rosbags_qos, topic_qos
+from archie_interfaces.qos import TopicQos
+from archie_interfaces import topics
+from archie_interfaces.topics import topic_qos
 
 
 @dataclass(frozen=True)
@@ -51,11 +53,11 @@ def replay_topics(bag_topics: dict, options: ReplayOptions) -> dict[str, tuple[s
         raise ValueError(f"topics not in the bag: {', '.join(missing)}")
     out = {}
     for t in wanted:
-        if options.publish_clock and t == "/clock":
+        if options.publish_clock and t == topics.CLOCK.name:
             continue
         info = bag_topics[t]
         profiles = info.offered_qos_profiles
-        qos = from_rosbags_qos(profiles[0], t) if profiles else topic_qos(t)
+        qos = TopicQos.from_rosbags(profiles[0], topic_qos(t)) if profiles else topic_qos(t)
         out[t] = (info.msgtype, qos)
     return out
 

@@ -2,10 +2,11 @@
 so the two always agree) reduced to what a run is judged by."""
 from __future__ import annotations
 
+from archie_interfaces import topics
 import os
 from pathlib import Path
 
-from .analysis import analyze_bag
+from archie_analysis import analyze_bag
 
 KEYS = ("distance_walked_m", "fell", "fall_message", "worst_zmp_margin_m", "zmp_margin_bound_m", "share_without_support",
         "share_margin_above_bound", "zmp_measured_vs_planned", "peak_torque_nm", "feedforward_vs_applied",
@@ -32,7 +33,7 @@ def missing_messages(stamp_counts: dict[str, int], ticks: int, lockstep: bool) -
     header stamps per topic (`stamp_counts`: a re-sent tick cannot hide a lost one): the
     simulator publishes ticks 0..ticks (ticks + 1 of each measurement topic); in lockstep each
     stepped tick also had its references and command (at least `ticks` of each of those topics)."""
-    from .bag_topics import COMMAND_PER_TICK_TOPICS, SIM_PER_TICK_TOPICS
+    from archie_interfaces.topics import COMMAND_PER_TICK_TOPICS, SIM_PER_TICK_TOPICS
     ticks = int(ticks)
     out = {t: ticks + 1 - stamp_counts.get(t, 0) for t in SIM_PER_TICK_TOPICS
            if stamp_counts.get(t, 0) != ticks + 1}
@@ -45,7 +46,7 @@ def missing_messages(stamp_counts: dict[str, int], ticks: int, lockstep: bool) -
 def lockstep_retries(message_counts: dict[str, int], stamp_counts: dict[str, int]) -> int:
     """/clock messages re-published for a tick already on /clock: each one is a lockstep retry
     (the simulator waited clock_republish_period_s for a command; docs/interfaces.md)."""
-    return int(message_counts.get("/clock", 0) - stamp_counts.get("/clock", 0))
+    return int(message_counts.get(topics.CLOCK.name, 0) - stamp_counts.get(topics.CLOCK.name, 0))
 
 
 def _bag_line(s: dict) -> str:
@@ -66,7 +67,7 @@ def _commands_line(s: dict) -> str:
     retries = s.get("lockstep_retries")
     return (f"- commands: {st.get('commands_applied')} applied for {st.get('ticks')} ticks, "
             f"{st.get('dropped_commands')} dropped, {st.get('stale_commands')} stale"
-            + ("" if retries is None else f", {retries} lockstep retries (/clock re-published, the tick re-sent)"))
+            + ("" if retries is None else f", {retries} lockstep retries ({topics.CLOCK.name} re-published, the tick re-sent)"))
 
 
 def _cpu_line(s: dict) -> list[str]:

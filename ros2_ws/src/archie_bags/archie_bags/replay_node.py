@@ -12,9 +12,11 @@ import sys
 import threading
 import time
 
-from .bag_reader import BagError, open_bag
-from .bag_replay import ReplayOptions, header_timed, leads_with_stamp, playback_time_ns, replay_topics, schedule
-from .recorder_node import message_class, rclpy_qos
+from archie_interfaces import topics
+from archie_interfaces.topics import message_class
+
+from .reader import BagError, open_bag
+from .replay import ReplayOptions, header_timed, leads_with_stamp, playback_time_ns, replay_topics, schedule
 
 PARAMS = [
     ("bag_path", "", "bag directory to replay (mcap or sqlite3)"),
@@ -23,8 +25,8 @@ PARAMS = [
     ("loop", False, "start again at the end"),
     ("timing", "receive", "'receive': recorded (receive) times, like ros2 bag play; 'header': header stamps "
                           "(tick times) for stamped messages, to re-run nodes against a lockstep recording"),
-    ("publish_clock", True, "publish /clock from the playback (bag) time"),
-    ("clock_rate_hz", 200.0, "/clock publication rate while playing (1..10000 Hz)"),
+    ("publish_clock", True, f"publish {topics.CLOCK.name} from the playback (bag) time"),
+    ("clock_rate_hz", 200.0, f"{topics.CLOCK.name} publication rate while playing (1..10000 Hz)"),
     ("start_delay_s", 0.5, "wall seconds to wait before playing (discovery), 0..60"),
     ("wait_for_subscribers", 0, "before playing, wait until every replayed topic has this many subscribers"),
     ("wait_timeout_s", 10.0, "longest wait for subscribers (s)"),
@@ -36,9 +38,8 @@ def _make_node():
     from rcl_interfaces.msg import ParameterDescriptor, ParameterType
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from archie_description.ros_common import declare_from_spec, end_spin
+    from archie_interfaces.ros_common import declare_from_spec, end_spin
 
     class ReplayNode(Node):
         def __init__(self):
@@ -47,11 +48,11 @@ def _make_node():
             self.declare_parameter("topics", [""], ParameterDescriptor(
                 type=ParameterType.PARAMETER_STRING_ARRAY,
                 description="topics to replay; [''] or empty = every topic of the bag"))
-            topics = tuple(t for t in (self.get_parameter("topics").value or []) if t)
+            selected = tuple(t for t in (self.get_parameter("topics").value or []) if t)
             try:
                 if not p["bag_path"]:
                     raise ValueError("parameter bag_path: empty (give the bag directory)")
-                self.options = ReplayOptions(float(p["rate"]), float(p["start_offset_s"]), topics, bool(p["loop"]),
+                self.options = ReplayOptions(float(p["rate"]), float(p["start_offset_s"]), selected, bool(p["loop"]),
                                              bool(p["publish_clock"]), str(p["timing"])).validated()
                 if not 1.0 <= float(p["clock_rate_hz"]) <= 10000.0:
                     raise ValueError(f"parameter clock_rate_hz: {p['clock_rate_hz']} outside 1..10000")
@@ -68,15 +69,14 @@ def _make_node():
             except (ValueError, BagError) as exc:
                 self.get_logger().error(f"refusing to start: {exc}")
                 raise SystemExit(2) from None
-            self.pubs = {t: self.create_publisher(classes[t], t, rclpy_qos(q)) for t, (_, q) in self.plan.items()}
+            self.pubs = {t: self.create_publisher(classes[t], t, q.to_rclpy()) for t, (_, q) in self.plan.items()}
             self.latched = {t for t, (_, q) in self.plan.items() if q.durability == "transient_local"}
             self.stamped = {t for t, (m, _) in self.plan.items() if leads_with_stamp(self.bag.typestore, m)}
             self.clock_pub = None
             if self.options.publish_clock:
                 from rosgraph_msgs.msg import Clock as ClockMsg
                 self._ClockMsg = ClockMsg
-                self.clock_pub = self.create_publisher(ClockMsg, "/clock", QoSProfile(
-                    depth=10, reliability=ReliabilityPolicy.RELIABLE))
+                self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name, topics.CLOCK.reader_qos())
             self.clock_period_s = 1.0 / float(p["clock_rate_hz"])
             self.start_delay_s = float(p["start_delay_s"])
             self.wait_subs = int(p["wait_for_subscribers"])
@@ -93,7 +93,7 @@ def _make_node():
             self.get_logger().info(
                 f"replaying {len(self.pubs)} topics of {self.bag.path} at rate {self.options.rate}, offset "
                 f"{self.options.start_offset_s} s{', loop' if self.options.loop else ''}"
-                f"{', /clock from bag time' if self.clock_pub else ''}")
+                f"{', ' + topics.CLOCK.name + ' from bag time' if self.clock_pub else ''}")
 
         def _publish_clock(self, ns: int):
             from builtin_interfaces.msg import Time
@@ -180,7 +180,7 @@ def _make_node():
 
 
 def main(args=None) -> None:
-    from archie_description.ros_common import spin_node
+    from archie_interfaces.ros_common import spin_node
     sys.exit(spin_node(_make_node, args))
 
 

@@ -1,0 +1,204 @@
+"""The suite's topics and services, one record each: the single place where their names,
+types, QoS, frames, rates, publishers and subscribers are written (docs/interfaces.md's topic
+table is generated from these records, and a test keeps the two equal).
+
+Nodes create their endpoints from a record (`topic.name`, `topic.msg_class()`,
+`topic.publisher_qos()`, `topic.reader_qos()`); the recorder, replay and analysis take the
+topic list, the message types and the bag's offered QoS from here.
+"""
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+from .qos import CLOCK_READER_DEPTH, LATCHED, READER_DEPTH, STREAM, TopicQos
+from .vocabulary import LEGS, PHASES, WALK_STATES, WORLD_FRAME, sole_frame
+
+TICK = "control tick"
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of the contract.
+
+    qos: the publisher's offered QoS; reader_depth: the history depth of a control node's
+    subscription (None: the publisher's). frame: the frame of the data ('' if none).
+    per_tick: 'command' (one message per control tick, gait/torque side), 'measurement'
+    (one per tick, the simulator's) or '' (other rates)."""
+
+    name: str
+    msgtype: str
+    qos: TopicQos
+    frame: str
+    rate: str
+    publisher: str
+    subscribers: tuple[str, ...]
+    description: str
+    per_tick: str = ""
+    reader_depth: int | None = READER_DEPTH
+
+    def msg_class(self):
+        """The rclpy message class ('sensor_msgs/msg/JointState' -> sensor_msgs.msg.JointState)."""
+        return message_class(self.msgtype)
+
+    def publisher_qos(self):
+        return self.qos.to_rclpy()
+
+    def reader_qos(self):
+        """A control node's subscription: the publisher's QoS with the reader depth."""
+        return (self.qos if self.reader_depth is None else self.qos.with_depth(self.reader_depth)).to_rclpy()
+
+
+@dataclass(frozen=True)
+class Service:
+    name: str
+    srvtype: str
+    server: str
+    description: str
+
+
+def message_class(msgtype: str):
+    """rclpy message class for 'pkg/msg/Type'; ValueError if it is not installed."""
+    pkg, _, name = msgtype.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError):
+        raise ValueError(f"message type {msgtype} is not installed") from None
+
+
+def _per_leg(name: str, msgtype: str, publisher: str, subscribers, description: str, per_tick: str):
+    return {leg: Topic(name.format(leg=leg), msgtype, STREAM, sole_frame(leg), TICK, publisher, tuple(subscribers),
+                       description, per_tick) for leg in LEGS}
+
+
+GAIT, TORQUE, SIM, RECORDER, MONITOR = "gait_node", "torque_node", "sim_node", "recorder_node", "walk monitor"
+
+# -- the simulator (hardware stand-in) --------------------------------------------------------
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", STREAM, "", TICK, SIM, ("every node under use_sim_time", RECORDER),
+              "time of tick k = k * dt; re-published unchanged while lockstep waits for a command",
+              reader_depth=CLOCK_READER_DEPTH)
+JOINT_STATES = Topic("/joint_states", "sensor_msgs/msg/JointState", STREAM, "", TICK, SIM, (RECORDER,),
+                     "measured position (rad), velocity (rad/s); effort = mean torque applied over the tick "
+                     "that ends at the stamp (N m)", "measurement")
+SIM_FOOT_WRENCH = _per_leg("/sim/{leg}_foot_wrench", "geometry_msgs/msg/WrenchStamped", SIM, (RECORDER,),
+                           "ground wrench on the foot from the contact points, at the sole origin", "measurement")
+SIM_ANKLE_WRENCH = _per_leg("/sim/{leg}_ankle_wrench", "geometry_msgs/msg/WrenchStamped", SIM, (RECORDER,),
+                            "ankle force/torque sensor (the foot on the leg), moved to the sole origin", "measurement")
+SIM_ZMP = Topic("/sim/zmp", "geometry_msgs/msg/PointStamped", STREAM, WORLD_FRAME, TICK, SIM, (RECORDER,),
+                "measured centre of pressure of both feet; NaN without ground contact", "measurement")
+SIM_PELVIS_ODOMETRY = Topic("/sim/pelvis_odometry", "nav_msgs/msg/Odometry", STREAM, f"{WORLD_FRAME} -> pelvis", TICK,
+                            SIM, (RECORDER, MONITOR), "ground-truth pelvis pose and twist (evaluation only)",
+                            "measurement")
+SIM_STATUS = Topic("/sim/status", "diagnostic_msgs/msg/DiagnosticArray", STREAM, "", "1 Hz sim time + final", SIM,
+                   (RECORDER, MONITOR), "fall detection, missed and dropped commands, real-time factor")
+ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String", LATCHED, "", "once (transient local)", SIM,
+                          (RECORDER, "any late joiner"), "the URDF the simulator built", reader_depth=None)
+JOINT_COMMAND = Topic("/archie/joint_command", "sensor_msgs/msg/JointState", STREAM, "", TICK, TORQUE, (SIM, RECORDER),
+                      "position, velocity = reference; effort = feedforward torque (N m); stamp = its tick",
+                      "command")
+
+# -- the gait -----------------------------------------------------------------------------------
+GAIT_JOINT_TRAJECTORY = Topic("/gait/joint_trajectory", "trajectory_msgs/msg/JointTrajectory", STREAM, "", TICK, GAIT,
+                              (TORQUE, RECORDER), "one point: positions, velocities, accelerations (rad, rad/s, "
+                              "rad/s^2)", "command")
+GAIT_JOINT_REFERENCE = Topic("/gait/joint_reference", "sensor_msgs/msg/JointState", STREAM, "", TICK, GAIT, (RECORDER,),
+                             "position, velocity of the same tick (for people and bags)", "command")
+GAIT_SUPPORT_PHASE = Topic("/gait/support_phase", "std_msgs/msg/Header", STREAM, "", TICK, GAIT, (TORQUE, RECORDER),
+                           f"frame_id = the phase: {', '.join(PHASES)}", "command")
+GAIT_PELVIS_REFERENCE = Topic("/gait/pelvis_reference", "geometry_msgs/msg/PoseStamped", STREAM, WORLD_FRAME, TICK, GAIT,
+                              (TORQUE, RECORDER), "planned pelvis pose", "command")
+GAIT_ZMP_REFERENCE = Topic("/gait/zmp_reference", "geometry_msgs/msg/PointStamped", STREAM, WORLD_FRAME, TICK, GAIT,
+                           (RECORDER,), "planned ZMP", "command")
+GAIT_COM_REFERENCE = Topic("/gait/com_reference", "geometry_msgs/msg/PointStamped", STREAM, WORLD_FRAME, TICK, GAIT,
+                           (RECORDER,), "planned whole-body centre of mass", "command")
+GAIT_WALK_STATE = Topic("/gait/walk_state", "std_msgs/msg/String", LATCHED, "", "on change (transient local)", GAIT,
+                        (RECORDER,), f"{', '.join(WALK_STATES)}", reader_depth=None)
+
+# -- the inverse dynamics ---------------------------------------------------------------------
+DYNAMICS_FOOT_WRENCH = _per_leg("/dynamics/{leg}_foot_wrench", "geometry_msgs/msg/WrenchStamped", TORQUE, (RECORDER,),
+                                "expected ground wrench on the foot, at the sole origin", "command")
+DYNAMICS_ZMP = Topic("/dynamics/zmp", "geometry_msgs/msg/PointStamped", STREAM, WORLD_FRAME, TICK, TORQUE, (RECORDER,),
+                     "ZMP of the inverse dynamics; NaN when the ground would have to pull", "command")
+DYNAMICS_ADMISSIBILITY = Topic("/dynamics/admissibility", "diagnostic_msgs/msg/DiagnosticArray", STREAM, "", TICK,
+                               TORQUE, (RECORDER,), "zmp_margin_m, min_normal_force_n, friction_ratio, phase, root, "
+                               "admissible", "command")
+
+GAIT_START = Service("/gait/start", "std_srvs/srv/Trigger", GAIT, "starts the walk unless autostart")
+
+# Every topic, in the order of docs/interfaces.md.
+ALL: tuple[Topic, ...] = (
+    GAIT_JOINT_TRAJECTORY, GAIT_JOINT_REFERENCE, GAIT_SUPPORT_PHASE, GAIT_PELVIS_REFERENCE, GAIT_ZMP_REFERENCE,
+    GAIT_COM_REFERENCE, GAIT_WALK_STATE,
+    JOINT_COMMAND, *DYNAMICS_FOOT_WRENCH.values(), DYNAMICS_ZMP, DYNAMICS_ADMISSIBILITY,
+    CLOCK, JOINT_STATES, *SIM_FOOT_WRENCH.values(), *SIM_ANKLE_WRENCH.values(), SIM_ZMP, SIM_PELVIS_ODOMETRY,
+    SIM_STATUS, ROBOT_DESCRIPTION)
+SERVICES: tuple[Service, ...] = (GAIT_START,)
+BY_NAME: dict[str, Topic] = {t.name: t for t in ALL}
+
+# topic -> ROS 2 message type: what the recorder records by default.
+SUITE_TOPICS: dict[str, str] = {t.name: t.msgtype for t in ALL}
+# The gait's and torque node's per-tick topics: in lockstep every tick the simulator stepped
+# (0..n-1) had its reference and command, so at least n of each (lookahead and retries add more).
+COMMAND_PER_TICK_TOPICS = tuple(t.name for t in ALL if t.per_tick == "command")
+# The simulator's measurement topics: one message per control tick, ticks 0..n.
+SIM_PER_TICK_TOPICS = tuple(t.name for t in ALL if t.per_tick == "measurement")
+
+
+def topic_qos(name: str) -> TopicQos:
+    """Offered QoS of a suite topic; topics outside the suite get the stream QoS."""
+    return BY_NAME[name].qos if name in BY_NAME else STREAM
+
+
+def parse_topic_spec(spec: str) -> tuple[str, str]:
+    """'/name' (a suite topic) or '/name:pkg/msg/Type' -> (topic, msgtype); ValueError if unknown."""
+    if ":" in spec:
+        topic, msgtype = spec.split(":", 1)
+        parts = msgtype.split("/")
+        if len(parts) != 3 or parts[1] != "msg" or not all(parts):
+            raise ValueError(f"topic spec {spec!r}: type must look like pkg/msg/Type")
+    else:
+        topic = spec
+        if topic not in SUITE_TOPICS:
+            raise ValueError(f"topic {topic!r} is not a suite topic (docs/interfaces.md); "
+                             "give its type as '/name:pkg/msg/Type'")
+        msgtype = SUITE_TOPICS[topic]
+    if not topic.startswith("/") or len(topic) < 2 or " " in topic:
+        raise ValueError(f"topic name {topic!r} must be absolute (start with '/')")
+    return topic, msgtype
+
+
+def markdown_table() -> str:
+    """The topic table of docs/interfaces.md, generated from the records."""
+    def short(msgtype: str) -> str:
+        pkg, _, name = msgtype.split("/")
+        return f"{pkg}/{name}"
+    rows = ["| topic | type | rate | QoS (publisher) | frame | publisher | subscribers | content |",
+            "|---|---|---|---|---|---|---|---|"]
+    for t in ALL:
+        rows.append(f"| `{t.name}` | {short(t.msgtype)} | {t.rate} | {t.qos.describe()} | {t.frame or '-'} | "
+                    f"{t.publisher} | {', '.join(t.subscribers)} | {t.description} |")
+    for s in SERVICES:
+        rows.append(f"| `{s.name}` (service) | {short(s.srvtype)} | on request | - | - | {s.server} | - | "
+                    f"{s.description} |")
+    return "\n".join(rows) + "\n"
+
+
+def update_docs(path) -> bool:
+    """Replace the generated block of docs/interfaces.md at `path`; True if it changed."""
+    import re
+    from pathlib import Path
+    p = Path(path)
+    text = p.read_text()
+    new = re.sub(r"(<!-- topics:begin -->\n).*?(<!-- topics:end -->)", lambda m: m.group(1) + markdown_table() + m.group(2),
+                 text, flags=re.S)
+    if new != text:
+        p.write_text(new)
+    return new != text
+
+
+if __name__ == "__main__":  # python -m archie_interfaces.topics [docs/interfaces.md]: print or update the table
+    import sys
+    if len(sys.argv) > 1:
+        print(f"{sys.argv[1]}: {'updated' if update_docs(sys.argv[1]) else 'up to date'}")
+    else:
+        print(markdown_table(), end="")
