@@ -8,14 +8,14 @@ topics, types, QoS, serialized sizes, `use_sim_time` subscriptions, transport an
 policy as `archie_walk`) and no application work: no planning, no inverse dynamics, no bag
 writing, no measurement; the simulator role either steps nothing ("messages only") or steps
 the robot's physics and servo (`SimCore.step_tick`, standing) before each tick ("messages +
-physics"). Per tick: 19 publications and 27 deliveries, as in the walk (docs/interfaces.md):
+physics"). Per tick: 14 publications and 20 deliveries, as in the walk (docs/interfaces.md):
 
 - sim role: waits for /archie/joint_command of tick k, then publishes /clock and the seven
   measurement topics of tick k+1;
 - gait role: on /clock (its own subscription and rclpy's time source, as gait_node) publishes
-  the six reference topics `lookahead` ticks ahead;
-- torque role: pairs trajectory, phase and pelvis by stamp (typed subscriptions, as
-  torque_node) and publishes the command, two foot wrenches, ZMP and admissibility;
+  the one reference message /gait/reference (archie_msgs/GaitReference) `lookahead` ticks ahead;
+- torque role: on each reference (a typed subscription, as torque_node) publishes the command,
+  two foot wrenches, ZMP and admissibility;
 - recorder role: a raw keep-all subscription per suite topic, as recorder_node, counting.
 
 Both hollow runs and pybullet alone (scripts/bench_walk.py's measurement) are measured side by
@@ -35,6 +35,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from archie_interfaces.stamps import from_time_msg
 
 LOOKAHEAD_TICKS = 3  # archie_walk's lockstep default
 
@@ -72,14 +74,15 @@ def role_sim(a) -> object:
     from archie_description import load_model
     from archie_interfaces.ros_common import end_spin, lean_publisher, lean_subscription
     from archie_interfaces.qos import READER_DEPTH, STREAM
-    from archie_sim.sim_config import SimConfig, param_spec
+    from archie_interfaces.parameters import defaults
+    from archie_sim.sim_config import CORE_SPEC, SimConfig
     from archie_sim.sim_core import SimCore
     from archie_sim.sim_messages import MeasurementMessages
     from archie_interfaces.topics import SUITE_TOPICS
     from sensor_msgs.msg import JointState
 
     model = load_model()
-    cfg = SimConfig.from_params({name: default for name, default, _ in param_spec()})
+    cfg = SimConfig.from_params(defaults(CORE_SPEC))
     core = SimCore(model, cfg)
     m0 = core.measure()
     out = MeasurementMessages(list(model.joint_names))
@@ -94,7 +97,7 @@ def role_sim(a) -> object:
             pubs[topic].publish(data)
 
     def on_command(data: JointState):
-        if data.header.stamp.sec * 1_000_000_000 + data.header.stamp.nanosec != state["tick"] * dt_ns:
+        if from_time_msg(data.header.stamp) != state["tick"] * dt_ns:
             return
         if a.physics:
             core.step_tick()
@@ -138,23 +141,18 @@ def role_gait(a) -> object:
     from archie_interfaces.topics import SUITE_TOPICS
     names, ref, _ = _templates()
     node = _node("bench_gait", True)
-    topics = {"trajectory": "/gait/joint_trajectory", "joint_reference": "/gait/joint_reference",
-              "phase": "/gait/support_phase", "pelvis": "/gait/pelvis_reference", "zmp": "/gait/zmp_reference",
-              "com": "/gait/com_reference"}
-    pubs = {k: lean_publisher(node, _msg_class(SUITE_TOPICS[t]), t, STREAM.to_rclpy()) for k, t in topics.items()}
-    n = len(names)
-    floats = {"trajectory": [0.0] * (3 * n), "joint_reference": [0.0] * (2 * n), "pelvis": [0.0, 0.0, 0.6],
-              "zmp": [0.0] * 3, "com": [0.0] * 3}
+    topic = "/gait/reference"
+    pub = lean_publisher(node, _msg_class(SUITE_TOPICS[topic]), topic, STREAM.to_rclpy())
+    zn, z3 = [0.0] * len(names), [0.0] * 3
     dt_ns = 5_000_000
     sent = {"next": 0}
 
     def on_clock(msg: Clock):
-        tick = (msg.clock.sec * 1_000_000_000 + msg.clock.nanosec) // dt_ns
+        tick = from_time_msg(msg.clock) // dt_ns
         while sent["next"] <= tick + LOOKAHEAD_TICKS:
             t = sent["next"] * dt_ns
-            pubs["phase"].publish(ref["phase"]["double_support"].encode(t))
-            for k in ("trajectory", "pelvis", "joint_reference", "zmp", "com"):
-                pubs[k].publish(ref[k].encode(t, floats[k]))
+            pub.publish(ref.encode(t, "double_support", q=zn, qd=zn, qdd=zn, pelvis_xyz=[0.0, 0.0, 0.6],
+                                   pelvis_vel=z3, pelvis_acc=z3, com=z3, zmp=z3))
             sent["next"] += 1
 
     lean_subscription(node, Clock, "/clock", on_clock, STREAM.with_depth(CLOCK_READER_DEPTH).to_rclpy())
@@ -165,10 +163,9 @@ def role_torque(a) -> object:
     from archie_interfaces.ros_common import lean_publisher, lean_subscription
     from archie_interfaces.qos import READER_DEPTH, STREAM
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
+    from archie_msgs.msg import GaitReference
+    from geometry_msgs.msg import PointStamped, WrenchStamped
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Header
-    from trajectory_msgs.msg import JointTrajectory
 
     names, _, out = _templates()
     node = _node("bench_torque", True)
@@ -177,27 +174,18 @@ def role_torque(a) -> object:
            "right": lean_publisher(node, WrenchStamped, "/dynamics/right_foot_wrench", STREAM.to_rclpy()),
            "zmp": lean_publisher(node, PointStamped, "/dynamics/zmp", STREAM.to_rclpy()),
            "diag": lean_publisher(node, DiagnosticArray, "/dynamics/admissibility", STREAM.to_rclpy())}
-    pending: dict[int, dict] = {}
     zeros6, zeros3, zeros10 = [0.0] * 6, [0.0] * 3, [0.0] * len(names)
 
-    def offer(stamp, part, value):
-        entry = pending.setdefault(stamp.sec * 1_000_000_000 + stamp.nanosec, {})
-        entry[part] = value
-        if len(entry) == 3:
-            t = stamp.sec * 1_000_000_000 + stamp.nanosec
-            del pending[t]
-            point = entry["trajectory"].points[0]
-            pub["command"].publish(out["command"].encode(t, [*point.positions, *point.velocities, *zeros10]))
-            pub["left"].publish(out["left"].encode(t, zeros6))
-            pub["right"].publish(out["right"].encode(t, zeros6))
-            pub["zmp"].publish(out["zmp"].encode(t, zeros3))
-            pub["diag"].publish(out["diag"].encode(t))
+    def on_reference(m):
+        t = from_time_msg(m.header.stamp)
+        pub["command"].publish(out["command"].encode(t, [*m.position, *m.velocity, *zeros10]))
+        pub["left"].publish(out["left"].encode(t, zeros6))
+        pub["right"].publish(out["right"].encode(t, zeros6))
+        pub["zmp"].publish(out["zmp"].encode(t, zeros3))
+        pub["diag"].publish(out["diag"].encode(t))
 
     qos = STREAM.with_depth(READER_DEPTH).to_rclpy()
-    lean_subscription(node, JointTrajectory, "/gait/joint_trajectory",
-                      lambda m: offer(m.header.stamp, "trajectory", m), qos)
-    lean_subscription(node, Header, "/gait/support_phase", lambda m: offer(m.stamp, "phase", m.frame_id), qos)
-    lean_subscription(node, PoseStamped, "/gait/pelvis_reference", lambda m: offer(m.header.stamp, "pelvis", m), qos)
+    lean_subscription(node, GaitReference, "/gait/reference", on_reference, qos)
     return node
 
 
@@ -276,7 +264,7 @@ def main() -> int:
     spec = importlib.util.spec_from_file_location("bench_walk", Path(__file__).with_name("bench_walk.py"))
     bench_walk = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench_walk)
-    per_tick_ops = 19 + 27
+    per_tick_ops = 14 + 20  # publications + deliveries per tick (docs/interfaces.md)
     for _ in range(a.repeat):
         alone = bench_walk.pybullet_alone_rtf(a.ticks * 0.005)
         print(f"real-time factor, pybullet alone (same robot, rate)          {alone:7.2f}")

@@ -11,7 +11,8 @@ import pytest
 from matplotlib.path import Path as MplPath
 
 from archie_analysis import analyze_bag
-from archie_analysis.support import convex_hull, signed_margin, sole_corner_heights_m, sole_corners_xy
+from archie_analysis.support import sole_corner_heights_m, sole_corners_xy
+from archie_dynamics.admissibility import convex_hull, signed_distance_to_polygon
 from fixtures.bag_synthetic import synthetic_walk, write_synthetic_bag
 from archie_interfaces.topics import SUITE_TOPICS
 from ros_helpers import VENV_BIN
@@ -96,7 +97,7 @@ def test_zmp_margin_against_an_independent_polygon_check(analysed, walk):
         edges = [hull[i] + t * (hull[(i + 1) % len(hull)] - hull[i]) for i in range(len(hull))
                  for t in np.linspace(0, 1, 2001)]
         dist = np.min(np.linalg.norm(np.array(edges) - z, axis=1))
-        margin = signed_margin(z, hull)
+        margin = signed_distance_to_polygon(z, hull)
         assert (margin > 0) == inside
         assert abs(margin) == pytest.approx(dist, abs=2e-4)
         worst = min(worst, margin)
@@ -174,12 +175,12 @@ def test_a_flat_unloaded_foot_supports_a_lifted_one_does_not():
     # and the margin of a CoP between two flat feet is measured to the hull of both
     feet = [sole_corners_xy(eye, np.array([0, y, 0.0]), 0.18, 0.10) for y in (0.07, -0.07)]
     hull = convex_hull(np.concatenate(feet))
-    assert signed_margin(np.array([0.014, 0.025]), hull) == pytest.approx(0.09 - 0.014)
-    assert signed_margin(np.array([0.0, 0.13]), hull) == pytest.approx(-0.01)
+    assert signed_distance_to_polygon(np.array([0.014, 0.025]), hull) == pytest.approx(0.09 - 0.014)
+    assert signed_distance_to_polygon(np.array([0.0, 0.13]), hull) == pytest.approx(-0.01)
 
 
 def test_streams_are_keyed_by_their_own_stamp_not_the_receive_time():
-    """A std_msgs/Header (/gait/support_phase) and a Clock carry their stamp in `stamp` / `clock`:
+    """A std_msgs/Header and a Clock carry their stamp in `stamp` / `clock`:
     the analysis must key them by it, not by the bag (receive) time, which for the gait's
     lookahead is ticks earlier; a re-sent tick counts once (core.stamp_counts)."""
     from rosbags.typesys import Stores, get_typestore
@@ -187,11 +188,11 @@ def test_streams_are_keyed_by_their_own_stamp_not_the_receive_time():
     from archie_analysis.core import stamp_counts
     from archie_analysis.tables import Table, flatten
     T = get_typestore(Stores.ROS2_JAZZY).types
-    tab = Table("/gait/support_phase", "std_msgs/msg/Header")
+    tab = Table("/test/header", "std_msgs/msg/Header")
     for stamp_ns, recv_ns in ((10, 1), (15, 1), (10, 2), (20, 3)):  # tick 10 re-sent
         nums, texts = {}, {}
         flatten(T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=0, nanosec=stamp_ns),
                                          frame_id="double_support"), nums, texts)
         tab.add(recv_ns, nums, texts)
     assert tab.stamps_ns().tolist() == [10, 15, 10, 20]
-    assert stamp_counts({"/gait/support_phase": tab}) == {"/gait/support_phase": 3}
+    assert stamp_counts({"/test/header": tab}) == {"/test/header": 3}

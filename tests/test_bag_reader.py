@@ -61,7 +61,7 @@ def test_reader_reads_every_topic_of_both_formats(bags, walk, storage):
             assert info.msgtype == SUITE_TOPICS[topic] and info.count == counts[topic]
         seen = {}
         first_js = None
-        for topic, t, msg in bag.messages():
+        for topic, _, msg in bag.messages():
             seen[topic] = seen.get(topic, 0) + 1
             if topic == "/joint_states" and first_js is None:
                 first_js = msg
@@ -77,11 +77,11 @@ def test_bag_info_prints_what_ros2_bag_info_shows(bags, storage):
     assert f"Storage id:        {storage}" in r.stdout
     assert "Duration:          1.500000000s" in r.stdout
     for topic, msgtype in SUITE_TOPICS.items():
-        line = next(l for l in r.stdout.splitlines() if f"Topic: {topic} " in l)
+        line = next(ln for ln in r.stdout.splitlines() if f"Topic: {topic} " in ln)
         assert f"Type: {msgtype}" in line and f"Count: {bags[storage + '_counts'][topic]}" in line
-    js = next(l for l in r.stdout.splitlines() if "Topic: /joint_states " in l)
+    js = next(ln for ln in r.stdout.splitlines() if "Topic: /joint_states " in ln)
     assert "Rate: 200.0 Hz" in js and "QoS: reliable/volatile" in js
-    desc = next(l for l in r.stdout.splitlines() if "Topic: /robot_description " in l)
+    desc = next(ln for ln in r.stdout.splitlines() if "Topic: /robot_description " in ln)
     assert "transient_local" in desc
     j = json.loads(run_cli("archie_bag_info", bags[storage], "--json").stdout)
     assert j["message_count"] == sum(bags[storage + "_counts"].values())
@@ -163,10 +163,10 @@ def test_storage_file_path_is_accepted(bags):
 
 def test_require_names_missing_and_wrong_topics(tmp_path, walk):
     bag = tmp_path / "partial"
-    write_synthetic_bag(bag, walk, exclude=("/sim/zmp", "/gait/zmp_reference"))
+    write_synthetic_bag(bag, walk, exclude=("/sim/zmp", "/gait/reference"))
     with open_bag(bag) as b:
-        with pytest.raises(BagError, match=r"missing topics: /sim/zmp, /gait/zmp_reference"):
-            b.require({"/sim/zmp": SUITE_TOPICS["/sim/zmp"], "/gait/zmp_reference": SUITE_TOPICS["/sim/zmp"],
+        with pytest.raises(BagError, match=r"missing topics: /sim/zmp, /gait/reference"):
+            b.require({"/sim/zmp": SUITE_TOPICS["/sim/zmp"], "/gait/reference": SUITE_TOPICS["/sim/zmp"],
                        "/joint_states": SUITE_TOPICS["/joint_states"]})
         with pytest.raises(BagError, match=r"/joint_states has type sensor_msgs/msg/JointState, expected"):
             b.require({"/joint_states": "std_msgs/msg/String"})

@@ -10,12 +10,14 @@ from rclpy.serialization import deserialize_message
 from rosbags.typesys import Stores, get_typestore
 
 from archie_interfaces import cdr_template as cdr
+from archie_interfaces.gait_reference import register_archie_types
 from archie_description.model import load_model
 
 NAMES = list(load_model().joint_names)
 
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
+register_archie_types(STORE)
 
 
 def _typename(msg_type) -> str:
@@ -121,30 +123,53 @@ def test_sim_measurements_decode_to_the_expected_messages():
         assert got == msg, topic
 
 
-def test_gait_templates():
-    from geometry_msgs.msg import PoseStamped
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Header
-    from trajectory_msgs.msg import JointTrajectory
+def test_gait_reference_codec():
+    """The gait's one per-tick message: keyword encode into the phase's template, decoded by
+    rclpy and rosbags to the values given; the codec's decode reorders joints and refuses bad input."""
+    from archie_msgs.msg import GaitReference
 
     from archie_gait.gait_node import _reference_templates
-    t = _reference_templates(NAMES)
+    from archie_interfaces.vocabulary import PHASES
+    codec = _reference_templates(NAMES)
     v = np.arange(30, dtype=float) / 7
-    traj = _decode(t["trajectory"], JointTrajectory, 42, v)
-    assert list(traj.joint_names) == NAMES and len(traj.points) == 1
-    pt = traj.points[0]
-    assert (list(pt.positions), list(pt.velocities), list(pt.accelerations)) == (v[:10].tolist(), v[10:20].tolist(),
-                                                                                v[20:].tolist())
-    assert len(pt.effort) == 0 and (pt.time_from_start.sec, pt.time_from_start.nanosec) == (0, 0)
-    js = _decode(t["joint_reference"], JointState, 42, v[:20])
-    assert list(js.position) == v[:10].tolist() and list(js.velocity) == v[10:20].tolist() and len(js.effort) == 0
-    for phase, tpl in t["phase"].items():
-        h = _decode(tpl, Header, 3_000_000_004)
-        assert (h.frame_id, h.stamp.sec, h.stamp.nanosec) == (phase, 3, 4)
-    pose = _decode(t["pelvis"], PoseStamped, 9, [0.1, -0.2, 0.7])
-    assert pose.header.frame_id == "world"
-    assert (pose.pose.position.x, pose.pose.position.y, pose.pose.position.z) == (0.1, -0.2, 0.7)
-    assert (pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z, pose.pose.orientation.w) == (0, 0, 0, 1)
+    kw = dict(q=v[:10], qd=v[10:20], qdd=v[20:], pelvis_xyz=[0.1, -0.2, 0.7], pelvis_vel=[0.3, 0.0, -0.01],
+              pelvis_acc=[-1.5, 0.25, 0.0], com=[0.05, 0.0, 0.6], zmp=[0.04, -0.03, 0.0])
+    for code, phase in enumerate(PHASES):
+        data = codec.encode(3_000_000_004, phase, **kw)
+        STORE.deserialize_cdr(data, "archie_msgs/msg/GaitReference")  # raises on a size mismatch
+        m = deserialize_message(data, GaitReference)
+        assert (m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id) == (3, 4, "world")
+        assert m.support_phase == code and list(m.joint_names) == NAMES
+        assert (list(m.position), list(m.velocity), list(m.acceleration)) == (v[:10].tolist(), v[10:20].tolist(),
+                                                                              v[20:].tolist())
+        p, o = m.pelvis_pose.position, m.pelvis_pose.orientation
+        assert (p.x, p.y, p.z) == (0.1, -0.2, 0.7) and (o.x, o.y, o.z, o.w) == (0, 0, 0, 1)
+        tw, ac = m.pelvis_twist, m.pelvis_accel
+        assert (tw.linear.x, tw.linear.y, tw.linear.z) == (0.3, 0.0, -0.01) and tw.angular.z == 0.0
+        assert (ac.linear.x, ac.linear.y, ac.linear.z) == (-1.5, 0.25, 0.0) and ac.angular.x == 0.0
+        assert (m.com.x, m.com.y, m.com.z, m.zmp.x, m.zmp.y, m.zmp.z) == (0.05, 0.0, 0.6, 0.04, -0.03, 0.0)
+        d = codec.decode(m)
+        assert d.stamp_ns == 3_000_000_004 and d.phase == phase
+        np.testing.assert_array_equal(d.q, v[:10])
+        np.testing.assert_array_equal(d.pelvis_in_world[:3, 3], [0.1, -0.2, 0.7])
+    # decode: joints in any order come back in model order; no accelerations -> None
+    order = list(reversed(range(10)))
+    m.joint_names = [NAMES[i] for i in order]
+    m.position, m.velocity, m.acceleration = [float(v[i]) for i in order], [float(v[10 + i]) for i in order], []
+    d = codec.decode(m)
+    np.testing.assert_array_equal(d.q, v[:10])
+    np.testing.assert_array_equal(d.qd, v[10:20])
+    assert d.qdd is None
+    for field, val, match in (("support_phase", 3, "unknown support_phase 3"),
+                              ("position", [0.0] * 9, "9 values for 10 joint names")):
+        bad = deserialize_message(codec.encode(0, "left_stance", **kw), GaitReference)
+        setattr(bad, field, val)
+        with pytest.raises(ValueError, match=match):
+            codec.decode(bad)
+    bad = deserialize_message(codec.encode(0, "left_stance", **kw), GaitReference)
+    bad.pelvis_pose.orientation.w = 0.5
+    with pytest.raises(ValueError, match="quaternion is not unit"):
+        codec.decode(bad)
 
 
 def test_torque_templates():
@@ -172,3 +197,23 @@ def test_byte_fields_and_nested_strings():
     msg = _decode(cdr.CdrTemplate(DiagnosticArray(status=[status]), []), DiagnosticArray, 42)
     assert msg.header.stamp.nanosec == 42 and msg.status[0].level == DiagnosticStatus.WARN
     assert [(v.key, v.value) for v in msg.status[0].values] == [("k", "v"), ("k2", "v2")]
+
+
+def test_serialize_gives_equal_bytes_for_equal_messages_and_decodes():
+    """cdr_template.serialize: rosbags CDR with zeroed padding, so two equal DiagnosticArrays
+    give the same bytes (what makes /dynamics/admissibility repeat byte for byte across runs)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.serialization import deserialize_message
+    from archie_interfaces import cdr_template as cdr
+
+    def msg(value):
+        st = DiagnosticStatus(level=DiagnosticStatus.WARN, name="torque_node: admissibility", hardware_id="archie",
+                              message="x" * 3, values=[KeyValue(key="zmp_margin_m", value=value)])
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp.sec, arr.header.stamp.nanosec = 1, 5_000_000
+        return arr
+    a, b = cdr.serialize(msg("0.1")), cdr.serialize(msg("0.1"))
+    assert a == b
+    back = deserialize_message(a, DiagnosticArray)
+    assert back == msg("0.1")
+    assert cdr.serialize(msg("0.12")) != a

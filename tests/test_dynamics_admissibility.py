@@ -1,9 +1,9 @@
-"""Admissibility monitor, support-polygon geometry, reference pairing and parameter checks."""
+"""Admissibility monitor, support-polygon geometry and parameter checks."""
 import numpy as np
 import pytest
 from archie_dynamics import admissibility as adm
-from archie_dynamics.pairing import ReferenceBuffer
-from archie_dynamics.params import PARAMETERS, validate
+from archie_dynamics.params import SPEC, validate
+from archie_interfaces.parameters import defaults as spec_defaults
 from archie_dynamics.solver import InverseDynamics
 from fixtures.synthetic import joints_from_task
 
@@ -21,6 +21,18 @@ def test_polygon_signed_distance():
     np.testing.assert_allclose(m, [0.05, 0.01, -0.01, -np.sqrt(2) * 0.01], atol=1e-15)
     np.testing.assert_allclose(adm.friction_ratio(np.array([[3.0, 4.0, 10.0, 0, 0, 0], [1.0, 0, -1.0, 0, 0, 0]])),
                                [0.5, np.inf])
+
+
+def test_margin_nan_rule():
+    """A NaN point has no margin (NaN); an infinite one is infinitely outside (-inf)."""
+    square = adm.convex_hull(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float))
+    assert np.isnan(adm.signed_distance_to_polygon(np.array([np.nan, 0.5]), square))
+    assert np.isnan(adm.signed_distance_to_polygon(np.array([0.5, 0.5]), square[:2]))
+    assert adm.signed_distance_to_polygon(np.array([np.inf, 0.5]), square) == -np.inf
+    m = adm.rectangle_margin(np.array([[np.nan, 0, 0], [np.inf, 0, 0], [0, -np.inf, 0]]), 0.18, 0.10)
+    assert np.isnan(m[0]) and m[1] == m[2] == -np.inf
+    assert np.isnan(adm.rectangle_margin_one(0.0, np.nan, 0.18, 0.10))
+    assert adm.rectangle_margin_one(-np.inf, 0.0, 0.18, 0.10) == -np.inf
 
 
 def standing(model, pelvis_xy, soles=None):
@@ -67,42 +79,12 @@ def test_violations_are_reported(model):
     np.testing.assert_array_equal(batch.admissible, [True, False, False])
 
 
-def test_reference_pairing():
-    buf = ReferenceBuffer(capacity=2)
-    assert buf.offer(10, "trajectory", "t10") == (None, [])
-    assert buf.offer(10, "phase", "p10") == (None, [])
-    buf.offer(5, "trajectory", "t5")  # an older tick, still incomplete
-    tick, warnings = buf.offer(10, "pelvis", "x10")
-    assert tick == {"trajectory": "t10", "phase": "p10", "pelvis": "x10"} and warnings == []
-    # parts of neighbouring ticks arrive interleaved: the older tick still completes afterwards
-    buf.offer(5, "phase", "p5")
-    tick, warnings = buf.offer(5, "pelvis", "x5")
-    assert tick == {"trajectory": "t5", "phase": "p5", "pelvis": "x5"} and warnings == []
-    tick, warnings = buf.offer(10, "phase", "again")  # an answered tick
-    assert tick is None and "stale" in warnings[0]
-    # once `capacity` newer ticks completed, an incomplete older tick is dropped and stays dropped
-    buf.offer(12, "trajectory", "t12")
-    for s in (15, 20):
-        for part in ("trajectory", "phase", "pelvis"):
-            tick, warnings = buf.offer(s, part, part)
-    assert tick is not None and warnings == [
-        "dropping incomplete reference stamped 12 ns (missing phase, pelvis): 2 newer ticks completed"]
-    tick, warnings = buf.offer(12, "phase", "late")
-    assert tick is None and "stale" in warnings[0]
-    for s in (30, 40, 50):
-        tick, warnings = buf.offer(s, "phase", "p")
-    assert "dropping incomplete reference stamped 30 ns" in warnings[0] and sorted(buf.pending) == [40, 50]
-    buf.reject(40)
-    tick, warnings = buf.offer(40, "pelvis", "x")
-    assert tick is None and "another part of that tick was bad" in warnings[0]
-
-
 def test_parameter_validation():
-    defaults = {name: default for name, default, _ in PARAMETERS}
+    defaults = spec_defaults(SPEC)
     cfg = validate(defaults)
     assert cfg.friction_coefficient == 0.6 and cfg.double_support_root == "left"
     for name, bad in (("friction_coefficient", 0.0), ("friction_coefficient", float("nan")),
-                      ("distribution_method", "qp"), ("double_support_root", "both"), ("buffer_size", 0)):
+                      ("double_support_root", "both"), ("buffer_size", 0), ("buffer_size", 1001)):
         with pytest.raises(ValueError, match=f"parameter {name}"):
             validate(defaults | {name: bad})
 
@@ -112,4 +94,4 @@ def test_config_file_holds_the_declared_defaults():
     import yaml
     path = Path(__file__).parents[1] / "ros2_ws/src/archie_dynamics/config/torque_node.yaml"
     values = yaml.safe_load(path.read_text())["torque_node"]["ros__parameters"]
-    assert values == {name: default for name, default, _ in PARAMETERS}
+    assert values == spec_defaults(SPEC)

@@ -84,17 +84,15 @@ def test_bad_input_is_dropped_and_the_node_keeps_running(model, running):
     bad = {
         1 * DT_NS: dict(q=nan_q),
         2 * DT_NS: dict(names=names[:-1] + ["left_elbow"]),
-        3 * DT_NS: dict(phase="flying"),
+        3 * DT_NS: dict(phase=7),
         4 * DT_NS: dict(q=q[:9]),
     }
     for stamp, override in bad.items():
         args = dict(names=names, q=q, qd=z, qdd=z, phase="double_support") | override
         client.publish_tick(stamp, args["names"], args["q"], args["qd"], args["qdd"], args["phase"], pose)
-    bad_pose = client.pelvis_msg(5 * DT_NS, pose)
-    bad_pose.pose.orientation.w = 0.0
-    client.pub_traj.publish(client.trajectory_msg(5 * DT_NS, names, q, z, z))
-    client.pub_phase.publish(client.header(5 * DT_NS, "double_support"))
-    client.pub_pelvis.publish(bad_pose)
+    bad_pose = client.reference_msg(5 * DT_NS, names, q, z, z, "double_support", pose)
+    bad_pose.pelvis_pose.orientation.w = 0.0
+    client.pub_ref.publish(bad_pose)
     good = 6 * DT_NS
     client.publish_tick(good, names, q, z, z, "double_support", pose)
     wait_for(lambda: client.get("/archie/joint_command", good) is not None, 30.0, f"the good command\n{node.log()}")
@@ -103,33 +101,31 @@ def test_bad_input_is_dropped_and_the_node_keeps_running(model, running):
     assert np.all(np.isfinite(cmd.effort)) and np.abs(cmd.effort).max() > 0.1
     assert node.proc.poll() is None
     log = node.log()
-    for needle in ("non-finite value for ['left_ankle_pitch']", "unknown ['left_elbow']", "unknown phase 'flying'",
+    for needle in ("non-finite value for ['left_ankle_pitch']", "unknown ['left_elbow']", "unknown support_phase 7",
                    "9 values for 10 joint names", "quaternion is not unit"):
         assert needle in log, needle
-    # the other parts of the bad ticks arrived after them and were dropped too, never answered
-    assert "another part of that tick was bad" in log
 
 
-def test_interleaved_ticks_are_answered_and_old_incomplete_ones_dropped(model, running):
+def test_out_of_order_ticks_are_answered_and_missing_accelerations_differenced(model, running):
     node, client = running
     names = list(model.joint_names)
     q, z = model.nominal_joint_positions_rad(), np.zeros(10)
     pose = np.eye(4)
     pose[2, 3] = model.nominal_pelvis_height_m
-    # tick 1's parts interleaved with tick 2 (separate DDS streams): both get their command
-    client.pub_traj.publish(client.trajectory_msg(DT_NS, names, q, z, z))
+    # one message per tick: a tick arriving after a newer one is answered all the same
     client.publish_tick(2 * DT_NS, names, q, z, z, "left_stance", pose)
     wait_for(lambda: client.get("/archie/joint_command", 2 * DT_NS) is not None, 30.0, "tick 2's command")
     client.publish_tick(DT_NS, names, q, z, z, "left_stance", pose)
     wait_for(lambda: client.get("/archie/joint_command", DT_NS) is not None, 30.0, "tick 1's late command")
-    # a tick that never completes is dropped once buffer_size (20) newer ticks were answered
-    client.pub_traj.publish(client.trajectory_msg(3 * DT_NS, names, q, z, z))  # no phase, no pelvis
-    for k in range(4, 25):
-        client.publish_tick(k * DT_NS, names, q, z, z, "left_stance", pose)
-    wait_for(lambda: client.get("/archie/joint_command", 24 * DT_NS) is not None, 30.0, "tick 24's command")
-    wait_for(lambda: "dropping incomplete reference stamped 15000000 ns (missing phase, pelvis)" in node.log(),
-             10.0, "the stale warning")
-    assert client.get("/archie/joint_command", 3 * DT_NS) is None
+    # no accelerations (empty array): backward difference of the velocities, (0.1 - 0) / dt
+    qd = np.full(10, 0.1)
+    client.publish_tick(30 * DT_NS, names, q, z, z, "double_support", pose)
+    client.publish_tick(31 * DT_NS, names, q, qd, [], "double_support", pose)
+    client.publish_tick(32 * DT_NS, names, q, qd, qd * 0 + 0.1 / (DT_NS * 1e-9), "double_support", pose)
+    wait_for(lambda: all(client.get("/archie/joint_command", k * DT_NS) is not None for k in (31, 32)), 30.0,
+             f"ticks 31, 32\n{node.log()}")
+    np.testing.assert_allclose(client.get("/archie/joint_command", 31 * DT_NS)[1].effort,
+                               client.get("/archie/joint_command", 32 * DT_NS)[1].effort, rtol=0, atol=1e-9)
 
 
 def test_a_retried_tick_gets_its_command_again(model, running):

@@ -6,6 +6,7 @@ import time
 import numpy as np
 import pytest
 
+from archie_interfaces.stamps import split_ns
 from ros_helpers import NodeProcess, next_domain_id, ros_env, wait_for
 
 pytestmark = pytest.mark.timeout(180)
@@ -34,12 +35,10 @@ class Harness:
 
     def __init__(self, domain_id: int):
         import rclpy
-        from geometry_msgs.msg import PointStamped, PoseStamped
+        from archie_msgs.msg import GaitReference
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Header, String
-        from trajectory_msgs.msg import JointTrajectory
+        from std_msgs.msg import String
         from archie_interfaces.ros_common import stamp_to_ns
         self.rclpy = rclpy
         self.ctx = rclpy.context.Context()
@@ -51,15 +50,12 @@ class Harness:
         self.clock_pub = self.node.create_publisher(Clock, "/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.Clock = Clock
         self.got = {}
-        topics = {"traj": (JointTrajectory, "/gait/joint_trajectory"), "js": (JointState, "/gait/joint_reference"),
-                  "phase": (Header, "/gait/support_phase"), "pelvis": (PoseStamped, "/gait/pelvis_reference"),
-                  "zmp": (PointStamped, "/gait/zmp_reference"), "com": (PointStamped, "/gait/com_reference")}
+        topics = {"ref": (GaitReference, "/gait/reference")}  # the one per-tick topic
         self.subs = []
         for key, (typ, name) in topics.items():
             self.got[key] = []
-            stamp_of = (lambda m: m.stamp) if typ is Header else (lambda m: m.header.stamp)
             self.subs.append(self.node.create_subscription(
-                typ, name, lambda m, key=key, f=stamp_of: self.got[key].append((stamp_to_ns(f(m)), m)), qos))
+                typ, name, lambda m, key=key: self.got[key].append((stamp_to_ns(m.header.stamp), m)), qos))
         self.states = []
         self.node.create_subscription(String, "/gait/walk_state", lambda m: self.states.append(m.data),
                                       QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -79,7 +75,7 @@ class Harness:
         """Publish /clock = k dt and wait for the complete reference of tick k, re-publishing
         the same clock every 0.5 s while waiting, as the lockstep simulator does."""
         msg = self.Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(k * DT_NS, 1_000_000_000)
+        msg.clock.sec, msg.clock.nanosec = split_ns(k * DT_NS)
         self.clock_pub.publish(msg)
         if republish:
             self.clock_pub.publish(msg)
@@ -108,26 +104,29 @@ def domain(monkeypatch):
 
 
 def _check_tick(h, k, plan, i, hold=False):
-    traj = h.got["traj"][k][1]
-    assert h.got["traj"][k][0] == k * DT_NS
-    pt = traj.points[0]
-    assert list(traj.joint_names) == list(plan.joint_names)
-    np.testing.assert_array_equal(pt.positions, plan.q_rad[i])
+    from archie_interfaces.vocabulary import PHASES
+    ref = h.got["ref"][k][1]
+    assert h.got["ref"][k][0] == k * DT_NS
+    assert list(ref.joint_names) == list(plan.joint_names)
+    np.testing.assert_array_equal(ref.position, plan.q_rad[i])
+    tw, ac = ref.pelvis_twist, ref.pelvis_accel
+    vel, acc = [tw.linear.x, tw.linear.y, tw.linear.z], [ac.linear.x, ac.linear.y, ac.linear.z]
     if hold:
-        assert not np.any(pt.velocities) and not np.any(pt.accelerations)
+        assert not np.any(ref.velocity) and not np.any(ref.acceleration) and not np.any(vel) and not np.any(acc)
     else:
-        np.testing.assert_array_equal(pt.velocities, plan.qd_rad_s[i])
-        np.testing.assert_array_equal(pt.accelerations, plan.qdd_rad_s2[i])
-    js = h.got["js"][k][1]
-    np.testing.assert_array_equal(js.position, plan.q_rad[i])
-    assert h.got["phase"][k][1].frame_id == plan.phase[i]
-    p = h.got["pelvis"][k][1].pose
+        np.testing.assert_array_equal(ref.velocity, plan.qd_rad_s[i])
+        np.testing.assert_array_equal(ref.acceleration, plan.qdd_rad_s2[i])
+        np.testing.assert_array_equal(vel, plan.pelvis_vel_in_world_m_s[i])
+        np.testing.assert_array_equal(acc, plan.pelvis_acc_in_world_m_s2[i])
+    assert [tw.angular.x, tw.angular.y, tw.angular.z, ac.angular.x, ac.angular.y, ac.angular.z] == [0.0] * 6
+    assert PHASES[ref.support_phase] == plan.phase[i]
+    p = ref.pelvis_pose
     np.testing.assert_array_equal([p.position.x, p.position.y, p.position.z], plan.pelvis_in_world[i][:3, 3])
     assert (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w) == (0, 0, 0, 1)
-    z, c = h.got["zmp"][k][1].point, h.got["com"][k][1].point
+    z, c = ref.zmp, ref.com
     np.testing.assert_array_equal([z.x, z.y, z.z], plan.zmp_ref_in_world_m[i])
     np.testing.assert_array_equal([c.x, c.y, c.z], plan.com_ref_in_world_m[i])
-    assert h.got["zmp"][k][1].header.frame_id == "world"
+    assert ref.header.frame_id == "world"
 
 
 def test_lockstep_one_reference_per_tick_equal_to_plan(domain):
@@ -191,7 +190,7 @@ def test_first_reference_waits_for_matched_subscribers(domain):
                 h.clock_pub.publish(msg)
                 t_end = time.monotonic() + 0.5
                 h.spin_until(lambda: time.monotonic() > t_end or all(len(v) >= 2 for v in h.got.values()), 2.0, "0.5 s")
-            assert {s for s, _ in h.got["traj"]} == {0, DT_NS}
+            assert {s for s, _ in h.got["ref"]} == {0, DT_NS}
             _check_tick(h, 0, plan, 0)
         finally:
             h.close()
@@ -232,8 +231,11 @@ def test_trigger_start_and_standing_before(domain):
     ({"step_lengths_m": [0.3, 0.8]}, "step_lengths_m[1]"),
     ({"step_lengths_m": [0.3, 0.5]}, "step_lengths_m: unreachable at sample"),  # found by the per-sample reach check
     ({"n_steps": 2, "step_length_m": 0.5}, "step_length_m (via n_steps): step_lengths_m: unreachable"),
-    ({"control_rate_hz": 0.0}, "control_rate_hz"),
-    ({"start_subscribers": -1}, "start_subscribers: must be an integer >= 0"),
+    ({"control_rate_hz": 0.0}, "parameter control_rate_hz=0.0: must be in [1, 2000]"),
+    ({"start_subscribers": -1}, "parameter start_subscribers=-1: must be in [0, 100]"),
+    ({"n_steps": 100000}, "parameter n_steps=100000: must be in [0, 100]"),
+    ({"lookahead_ticks": 11}, "parameter lookahead_ticks=11: must be in [0, 10]"),
+    ({"no_such_param": 1}, "unknown parameter no_such_param"),
 ])
 def test_out_of_range_parameters_refused_at_start(domain, params, name):
     proc = NodeProcess("gait_node", _args(params), env=ros_env(domain))

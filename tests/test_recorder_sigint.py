@@ -18,8 +18,8 @@ from rosbags.highlevel import AnyReader
 
 from ros_helpers import NodeProcess, VENV_BIN, next_domain_id, ros_env, wait_for
 
-TOPICS = ["/joint_states", "/sim/zmp", "/gait/support_phase", "/robot_description", "/clock"]
-SEQ_TOPICS = ["/joint_states", "/sim/zmp", "/gait/support_phase"]
+TOPICS = ["/joint_states", "/sim/zmp", "/test/header:std_msgs/msg/Header", "/robot_description", "/clock"]
+SEQ_TOPICS = ["/joint_states", "/sim/zmp", "/test/header"]
 
 
 class NumberedPublisher:
@@ -41,7 +41,7 @@ class NumberedPublisher:
         stream = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.types = {"/joint_states": JointState, "/sim/zmp": PointStamped, "/gait/support_phase": Header}
+        self.types = {"/joint_states": JointState, "/sim/zmp": PointStamped, "/test/header": Header}
         self.pubs = {t: self.node.create_publisher(c, t, stream) for t, c in self.types.items()}
         self.clock_pub = self.node.create_publisher(Clock, "/clock", QoSProfile(depth=10))
         self.description_pub = self.node.create_publisher(String, "/robot_description", latched)
@@ -64,7 +64,7 @@ class NumberedPublisher:
     def publish_one(self, topic: str):
         i = self.sent[topic]
         msg = self.types[topic]()
-        header = msg if topic == "/gait/support_phase" else msg.header
+        header = msg if topic == "/test/header" else msg.header
         header.frame_id = str(i)
         header.stamp.sec = i
         if topic == "/joint_states":
@@ -153,7 +153,7 @@ def test_sigint_after_delivery_keeps_exact_counts(tmp_path, domain, publisher, s
         for _ in range(5):                    # sim time 100 s: every receive stamp must be 100 s
             publisher.publish_clock(100)
             time.sleep(0.2)
-        for i in range(n):
+        for _ in range(n):
             for topic in SEQ_TOPICS:
                 publisher.publish_one(topic)
         assert publisher.all_acked(), "the recorder did not acknowledge every message"

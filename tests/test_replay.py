@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from archie_bags.reader import open_bag
+from archie_interfaces.stamps import from_time_msg, split_ns
 from fixtures.bag_synthetic import synthetic_walk, write_synthetic_bag
 from ros_helpers import NodeProcess, next_domain_id, ros_env, wait_for
 
@@ -85,7 +86,7 @@ def test_record_replay_record_gives_the_same_messages(tmp_path, source_bag):
     assert 0.9 / rate <= slope <= 1.5 / rate, slope  # rate 2: [0.45, 0.75], excludes rate 1
     # /clock comes from the bag's time: monotonic, from the start to the last message time
     with open_bag(bag2) as b:
-        clocks = [m.clock.sec * 10**9 + m.clock.nanosec for topic, _, m in b.messages(["/clock"])]
+        clocks = [from_time_msg(m.clock) for topic, _, m in b.messages(["/clock"])]
     with open_bag(source_bag) as b1:
         start, end = b1.start_ns, b1.end_ns
     assert clocks == sorted(clocks) and len(clocks) > 100
@@ -162,7 +163,7 @@ def test_header_timing_orders_by_stamp_and_keeps_ties_in_recorded_order():
     T = ts.types["builtin_interfaces/msg/Time"]
 
     def hdr(ns, frame):
-        return ts.serialize_cdr(H(stamp=T(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=frame), "std_msgs/msg/Header")
+        return ts.serialize_cdr(H(stamp=T(*split_ns(ns)), frame_id=frame), "std_msgs/msg/Header")
     assert leading_stamp_ns(hdr(5_005_000_000, "x")) == 5_005_000_000
     assert leads_with_stamp(ts, "sensor_msgs/msg/JointState") and leads_with_stamp(ts, "rosgraph_msgs/msg/Clock")
     assert not leads_with_stamp(ts, "std_msgs/msg/String")
@@ -177,14 +178,14 @@ def test_header_timing_orders_by_stamp_and_keeps_ties_in_recorded_order():
 @pytest.mark.timeout(150)
 def test_torque_node_reruns_against_a_replayed_reference(tmp_path, source_bag):
     """A node under use_sim_time re-run against a recording: the torque node answers every
-    replayed reference tick (trajectory + phase + pelvis, /clock from the bag) with one
+    replayed reference tick (/gait/reference, /clock from the bag) with one
     command of the same stamp and the reference's positions."""
     domain = next_domain_id()
     env = ros_env(domain)
     for sub in ("torque", "rec", "play"):
         (tmp_path / sub).mkdir()
     bag2 = tmp_path / "bag2"
-    refs = ["/gait/joint_trajectory", "/gait/support_phase", "/gait/pelvis_reference"]
+    refs = ["/gait/reference"]
     with NodeProcess("torque_node", ["--ros-args", "-p", "use_sim_time:=true"], env=env, log_dir=tmp_path / "torque"):
         with NodeProcess("recorder_node", ["--ros-args", "-p", f"output_dir:={bag2}", "-p", "use_sim_time:=true",
                                            "-p", "topics:=['/archie/joint_command']"], env=env,
@@ -197,10 +198,10 @@ def test_torque_node_reruns_against_a_replayed_reference(tmp_path, source_bag):
             time.sleep(1.0)                   # the last commands reach the recorder
             assert rec.stop() == 0
     with open_bag(source_bag) as b:
-        ref = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.points[0].positions)
-               for _, _, m in b.messages(["/gait/joint_trajectory"])}
+        ref = {from_time_msg(m.header.stamp): list(m.position)
+               for _, _, m in b.messages(["/gait/reference"])}
     with open_bag(bag2) as b:
-        cmd = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.position)
+        cmd = {from_time_msg(m.header.stamp): list(m.position)
                for _, _, m in b.messages(["/archie/joint_command"])}
     assert sorted(cmd) == sorted(ref)
     for stamp, q in ref.items():

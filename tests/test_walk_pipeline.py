@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from archie_interfaces.stamps import from_time_msg
 from ros_helpers import next_domain_id, ros_env
 
 MARGIN_BOUND_M = 0.02
@@ -25,12 +26,11 @@ MARGIN_SHARE = 0.99
 MIN_WORST_MARGIN_M = 0.01
 TAU_RMS_BOUND_NM = 0.5
 LOOKAHEAD = 3  # archie_walk's lockstep default (--lookahead-ticks)
-STREAMS_PER_TICK = ("/joint_states", "/archie/joint_command", "/gait/joint_trajectory", "/gait/support_phase",
+STREAMS_PER_TICK = ("/joint_states", "/archie/joint_command", "/gait/reference",
                     "/dynamics/zmp", "/sim/left_foot_wrench", "/sim/zmp", "/sim/pelvis_odometry")
 # messages re-sent per lockstep retry (docs/interfaces.md "Lockstep"): the gait re-sends the tick
 # and its lookahead, the torque node the commands of those ticks; no other stream repeats
-RESENT_ON_RETRY = {"/gait/joint_trajectory": LOOKAHEAD + 1, "/gait/support_phase": LOOKAHEAD + 1,
-                   "/archie/joint_command": LOOKAHEAD + 1}
+RESENT_ON_RETRY = {"/gait/reference": LOOKAHEAD + 1, "/archie/joint_command": LOOKAHEAD + 1}
 
 
 def run_walk(out: Path, *args: str, timeout: float = 900) -> tuple[int, dict, str]:
@@ -124,7 +124,7 @@ def _header_stamps(bag: Path, topics) -> dict[str, list[int]]:
         for conn, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in out]):
             m = reader.deserialize(raw, conn.msgtype)
             t = m.clock if conn.topic == "/clock" else m.stamp if conn.msgtype == "std_msgs/msg/Header" else m.header.stamp
-            out[conn.topic].append(t.sec * 10**9 + t.nanosec)
+            out[conn.topic].append(from_time_msg(t))
     return out
 
 
@@ -135,7 +135,7 @@ def _joint_states(bag: Path) -> list[tuple[int, tuple]]:
         conns = [c for c in reader.connections if c.topic == "/joint_states"]
         for conn, _, raw in reader.messages(connections=conns):
             m = reader.deserialize(raw, conn.msgtype)
-            out.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
+            out.append((from_time_msg(m.header.stamp),
                         tuple(m.position), tuple(m.velocity), tuple(m.effort)))
     return out
 
@@ -149,6 +149,27 @@ def test_lockstep_runs_are_deterministic(paper_walk, tmp_path):
     first, second = _joint_states(out / "bag"), _joint_states(tmp_path / "again" / "bag")
     assert len(first) == len(second) > 100
     assert first == second
+    # every topic's payloads byte for byte, one per header stamp (a lockstep retry re-sends
+    # identical bytes); /sim/status carries wall-clock figures (real-time factor), so it differs
+    p1, p2 = _payloads(out / "bag"), _payloads(tmp_path / "again" / "bag")
+    assert set(p1) == set(p2)
+    for topic in sorted(set(p1) - {"/sim/status"}):
+        assert p1[topic] == p2[topic], f"{topic}: payloads differ between two lockstep runs"
+
+
+def _payloads(bag: Path) -> dict[str, dict]:
+    """{topic: {header stamp (ns) or message index: set of raw CDR payloads}}."""
+    from rosbags.highlevel import AnyReader
+    out: dict[str, dict] = {}
+    with AnyReader([bag]) as reader:
+        for conn, _, raw in reader.messages():
+            m = reader.deserialize(raw, conn.msgtype)
+            stamp = m.clock if hasattr(m, "clock") else m.stamp if hasattr(m, "stamp") else getattr(
+                getattr(m, "header", None), "stamp", None)
+            by_key = out.setdefault(conn.topic, {})
+            key = from_time_msg(stamp) if stamp is not None else len(by_key)  # unstamped: in order
+            by_key.setdefault(key, set()).add(bytes(raw))
+    return out
 
 
 @pytest.mark.timeout(1500)

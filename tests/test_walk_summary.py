@@ -36,8 +36,8 @@ def test_lockstep_needs_a_reference_and_command_per_stepped_tick():
     counts = {t: 1981 for t in SIM_PER_TICK_TOPICS} | {t: 1980 for t in COMMAND_PER_TICK_TOPICS}
     assert missing_messages(counts, 1980, lockstep=True) == {}  # ticks 0..1979 were commanded
     counts["/archie/joint_command"] = 1900
-    del counts["/gait/support_phase"]
-    assert missing_messages(counts, 1980, lockstep=True) == {"/archie/joint_command": 80, "/gait/support_phase": 1980}
+    del counts["/gait/reference"]
+    assert missing_messages(counts, 1980, lockstep=True) == {"/archie/joint_command": 80, "/gait/reference": 1980}
     assert missing_messages(counts, 1980, lockstep=False) == {}
 
 
@@ -49,8 +49,8 @@ def test_completeness_counts_distinct_stamps_and_retries_are_reported():
     counts |= {t: n for t, n in stamps.items() if t not in COMMAND_PER_TICK_TOPICS} | {"/clock": 1982}
     assert missing_messages(stamps, 1980, lockstep=True) == {}
     assert lockstep_retries(counts, stamps) == 1
-    stamps["/gait/support_phase"] = 1979  # one tick lost, though its message count (1983) looks complete
-    assert missing_messages(stamps, 1980, lockstep=True) == {"/gait/support_phase": 1}
+    stamps["/gait/reference"] = 1979  # one tick lost, though its message count (1983) looks complete
+    assert missing_messages(stamps, 1980, lockstep=True) == {"/gait/reference": 1}
     st = {"time_mode": "lockstep", "commands_applied": 1980, "ticks": 1980, "dropped_commands": 0, "stale_commands": 0}
     md = format_summary_md(BASE | {"message_counts": counts, "bag_missing_messages": {}, "lockstep_retries": 1,
                                    "live": {"status": st}})

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>archie_interfaces</exec_depend>
+  <exec_depend>archie_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -11,17 +11,20 @@ from pathlib import Path
 import numpy as np
 
 from archie_bags.reader import BagError, open_bag
+from archie_dynamics.admissibility import convex_hull, signed_distance_to_polygon
 from archie_interfaces.topics import SUITE_TOPICS
+from archie_interfaces.vocabulary import PHASES
 from .kinematics import LEGS, PinocchioRobot
-from .series import (absmax, joint_matrix, match_stamps, odometry_pose, point_xyz, pose_stamped, rms, take,
+from .series import (absmax, joint_matrix, match_stamps, odometry_pose, point_xyz, rms, take,
                      unique_by_stamp, wrench6)
-from .support import convex_hull, signed_margin, sole_corners_xy, supporting
+from .support import sole_corners_xy, supporting
 from .tables import export_csv, read_tables
 from .torques import recompute_torques
 
 # Topics the analysis cannot do without (each feeds a figure and a summary field).
-REQUIRED_TOPICS = (topics.JOINT_STATES.name, topics.GAIT_JOINT_REFERENCE.name, topics.JOINT_COMMAND.name, topics.SIM_PELVIS_ODOMETRY.name,
-                   topics.SIM_FOOT_WRENCH['left'].name, topics.SIM_FOOT_WRENCH['right'].name, topics.SIM_ZMP.name, topics.GAIT_ZMP_REFERENCE.name,
+REQUIRED_TOPICS = (topics.JOINT_STATES.name, topics.GAIT_REFERENCE.name, topics.JOINT_COMMAND.name,
+                   topics.SIM_PELVIS_ODOMETRY.name, topics.SIM_FOOT_WRENCH['left'].name,
+                   topics.SIM_FOOT_WRENCH['right'].name, topics.SIM_ZMP.name,
                    topics.DYNAMICS_ZMP.name)
 DEFAULT_MARGIN_BOUND_M = 0.02
 CONTACT_FORCE_FRACTION = 0.01     # a foot supports when Fz > 1 % of the robot's weight ...
@@ -141,27 +144,29 @@ def build_run(tables, robot: PinocchioRobot, contact_force_n: float, contact_hei
     nan_j = np.full((n, len(names)), np.nan)
     nan3 = np.full((n, 3), np.nan)
 
-    q_ref = _aligned(tables, topics.GAIT_JOINT_REFERENCE.name, stamps, tol, lambda t: joint_matrix(t, "position", names))
+    gref = topics.GAIT_REFERENCE.name  # q_ref, pelvis, ZMP, CoM and phase of the plan: one message per tick
+    q_ref = _aligned(tables, gref, stamps, tol, lambda t: joint_matrix(t, "position", names))
     tau_ff = _aligned(tables, topics.JOINT_COMMAND.name, stamps, tol, lambda t: joint_matrix(t, "effort", names))
     odom = _aligned(tables, topics.SIM_PELVIS_ODOMETRY.name, stamps, tol, odometry_pose)
     pelvis_pos, pelvis_quat = odom if odom is not None else (nan3, np.full((n, 4), np.nan))
-    pref = _aligned(tables, topics.GAIT_PELVIS_REFERENCE.name, stamps, tol, lambda t: pose_stamped(t)[0])
+    pref = _aligned(tables, gref, stamps, tol, lambda t: point_xyz(t, "pelvis_pose.position"))
     wrench = {}
     for leg in LEGS:
         w = _aligned(tables, topics.SIM_FOOT_WRENCH[leg].name, stamps, tol, wrench6)
         wrench[leg] = w if w is not None else np.full((n, 6), np.nan)
     zmp = {}
-    for src, topic in (("planned", topics.GAIT_ZMP_REFERENCE.name), ("dynamics", topics.DYNAMICS_ZMP.name), ("measured", topics.SIM_ZMP.name)):
-        z = _aligned(tables, topic, stamps, tol, point_xyz)
+    for src, topic, getter in (("planned", gref, lambda t: point_xyz(t, "zmp")),
+                               ("dynamics", topics.DYNAMICS_ZMP.name, point_xyz), ("measured", topics.SIM_ZMP.name, point_xyz)):
+        z = _aligned(tables, topic, stamps, tol, getter)
         if z is not None:
             zmp[src] = z
-    com_ref = _aligned(tables, topics.GAIT_COM_REFERENCE.name, stamps, tol, point_xyz)
+    com_ref = _aligned(tables, gref, stamps, tol, lambda t: point_xyz(t, "com"))
     phase = []
-    if topics.GAIT_SUPPORT_PHASE.name in tables and tables[topics.GAIT_SUPPORT_PHASE.name].n:
-        tab = tables[topics.GAIT_SUPPORT_PHASE.name]  # by header stamp, one per stamp (a re-sent tick counts once)
-        s_phase, row = unique_by_stamp(np.asarray(tab.stamps_ns()), np.arange(tab.n))
-        frames = tab.text_column("frame_id")
-        phase = [frames[int(row[i])] if i >= 0 else "" for i in match_stamps(stamps, s_phase, tol)]
+    if gref in tables and tables[gref].n and tables[gref].has("support_phase"):
+        tab = tables[gref]  # by header stamp, one per stamp (a re-sent tick counts once)
+        s_phase, code = unique_by_stamp(np.asarray(tab.stamps_ns()), tab.column("support_phase"))
+        phase = [PHASES[int(code[i])] if i >= 0 and 0 <= code[i] < len(PHASES) else ""
+                 for i in match_stamps(stamps, s_phase, tol)]
 
     tau_pin, residual = recompute_torques(robot, dt_s, q, qd, pelvis_pos, pelvis_quat, wrench)
 
@@ -194,7 +199,7 @@ def build_run(tables, robot: PinocchioRobot, contact_force_n: float, contact_hei
             polygons.append((k, hull))
             last_key = key
         for src, z in zmp.items():
-            margin[src][k] = signed_margin(z[k, :2], hull)
+            margin[src][k] = signed_distance_to_polygon(z[k, :2], hull)
 
     return Run(joint_names=names, stamps_ns=stamps, t_s=(stamps - stamps[0]) * 1e-9, dt_s=dt_s, q=q, qd=qd,
                tau_applied=tau, q_ref=q_ref if q_ref is not None else nan_j.copy(),

@@ -1,7 +1,7 @@
 """The run's figures (matplotlib, Agg backend, PNG):
 
 fig2_joint_angles_right.png / fig3_joint_angles_left.png  the paper's Fig. 2-3: hip, knee and
-    ankle (pitch) angles of each leg over the walk, reference (/gait/joint_reference) vs
+    ankle (pitch) angles of each leg over the walk, reference (/gait/reference position) vs
     measured (/joint_states), deg.
 fig6_joint_torques_left.png / fig7_joint_torques_right.png  the paper's Fig. 6-7: the five
     joint torques of each leg: feedforward (/archie/joint_command effort), Pinocchio RNEA

@@ -29,8 +29,10 @@ def vector(table: Table, keys) -> np.ndarray:
     return np.stack([table.column(k) if table.has(k) else np.full(table.n, np.nan) for k in keys], axis=1)
 
 
-def point_xyz(table: Table) -> np.ndarray:
-    return vector(table, ("point.x", "point.y", "point.z"))
+def point_xyz(table: Table, field: str = "point") -> np.ndarray:
+    """x, y, z of a geometry_msgs/Point field (`point` of a PointStamped; `com`, `zmp`,
+    `pelvis_pose.position` of an archie_msgs/GaitReference)."""
+    return vector(table, (f"{field}.x", f"{field}.y", f"{field}.z"))
 
 
 def wrench6(table: Table) -> np.ndarray:

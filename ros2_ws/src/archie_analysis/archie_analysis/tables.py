@@ -3,8 +3,8 @@ fields), ready for CSV export and for the analysis.
 
 Column names are field paths: `header.stamp_ns` (a builtin_interfaces/Time as integer ns),
 `pose.pose.position.x`, arrays indexed `[i]`, or by joint name when the message carries the
-names (`position.left_knee` for sensor_msgs/JointState, `points[0].positions.left_knee` for
-trajectory_msgs/JointTrajectory); diagnostic_msgs/DiagnosticArray as
+names (`position.left_knee` for sensor_msgs/JointState and archie_msgs/GaitReference,
+`points[0].positions.left_knee` for trajectory_msgs/JointTrajectory); diagnostic_msgs/DiagnosticArray as
 `<status name>.level` and `<status name>.<key>` (numeric values; others are text).
 Every table has `bag_time_ns` (the receive time the recorder stored).
 """
@@ -16,6 +16,8 @@ from dataclasses import fields, is_dataclass
 from pathlib import Path
 
 import numpy as np
+
+from archie_interfaces.stamps import ns_of
 
 TEXT_MAX_LEN = 200      # longer strings (the URDF on /robot_description) are not tabulated
 
@@ -39,7 +41,7 @@ class Table:
                     col = store[key] = [pad] * self.n
                 col.append(val)
             if len(row) != len(store):
-                for key, col in store.items():
+                for col in store.values():
                     if len(col) == self.n:
                         col.append(pad)
         self.n += 1
@@ -65,8 +67,8 @@ class Table:
         return list(self.text.get(name, [""] * self.n))
 
     def stamps_ns(self) -> np.ndarray:
-        """header.stamp_ns if the message has a header (stamp_ns: it is a std_msgs/Header, as
-        /gait/support_phase; clock_ns: rosgraph_msgs/Clock), else bag_time_ns."""
+        """header.stamp_ns if the message has a header (stamp_ns: it is a std_msgs/Header;
+        clock_ns: rosgraph_msgs/Clock), else bag_time_ns."""
         for key in ("header.stamp_ns", "stamp_ns", "clock_ns"):
             if key in self.num:
                 return self.column(key)
@@ -127,6 +129,8 @@ def flatten(msg, nums: dict, texts: dict, prefix: str = "") -> None:
     names = None
     if msgtype == "sensor_msgs/msg/JointState":
         names = list(msg.name)
+    elif msgtype == "archie_msgs/msg/GaitReference":
+        names = list(msg.joint_names)
     elif msgtype == "trajectory_msgs/msg/JointTrajectory":
         flatten(msg.header, nums, texts, prefix + "header.")
         jn = list(msg.joint_names)
@@ -136,7 +140,7 @@ def flatten(msg, nums: dict, texts: dict, prefix: str = "") -> None:
                 arr = getattr(pt, fname)
                 for name, v in zip(jn if len(arr) == len(jn) else [str(k) for k in range(len(arr))], arr):
                     nums[f"{p}{fname}.{name}"] = float(v)
-            nums[f"{p}time_from_start_ns"] = int(pt.time_from_start.sec) * 1_000_000_000 + int(pt.time_from_start.nanosec)
+            nums[f"{p}time_from_start_ns"] = ns_of(pt.time_from_start.sec, pt.time_from_start.nanosec)
         return
     ops = _PLANS.get((type(msg), prefix))
     if ops is None:
@@ -146,7 +150,7 @@ def flatten(msg, nums: dict, texts: dict, prefix: str = "") -> None:
         if kind == 0:                                   # number
             nums[key] = val
         elif kind == 1:                                 # builtin_interfaces Time/Duration
-            nums[key] = val.sec * 1_000_000_000 + val.nanosec
+            nums[key] = ns_of(val.sec, val.nanosec)
         elif kind == 2:                                 # nested message
             flatten(val, nums, texts, key)
         elif kind == 3:                                 # string
@@ -161,7 +165,7 @@ def flatten(msg, nums: dict, texts: dict, prefix: str = "") -> None:
                 for i, v in enumerate(val.tolist()):
                     nums[f"{key}[{i}]"] = v
         elif kind == 5:                                 # list (of messages, numbers or strings)
-            if names is not None and fname == "name":
+            if names is not None and fname in ("name", "joint_names"):
                 continue
             for i, item in enumerate(val):
                 if is_dataclass(item):

@@ -14,6 +14,7 @@ from rosbags.interfaces import Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from archie_interfaces.gait_reference import register_archie_types
 from archie_interfaces.qos import TopicQos
 from archie_interfaces.topics import topic_qos
 
@@ -26,10 +27,11 @@ class BagWriteError(RuntimeError):
 
 
 def jazzy_typestore():
-    """The rosbags typestore of ROS 2 Jazzy (built once per process)."""
+    """The rosbags typestore of ROS 2 Jazzy plus the suite's own types (archie_msgs), built
+    once per process."""
     global _TYPESTORE
     if _TYPESTORE is None:
-        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+        _TYPESTORE = register_archie_types(get_typestore(Stores.ROS2_JAZZY))
     return _TYPESTORE
 
 
@@ -63,7 +65,7 @@ class BagWriter:
                   msgdef: str | None = None, rihs01: str | None = None) -> None:
         """Register `topic` (once). qos: a TopicQos, a list of rosbags Qos (offered
         profiles, one per publisher) or None for the interfaces.md QoS of the topic.
-        msgdef/rihs01 only for types outside the Jazzy typestore."""
+        msgdef/rihs01 only for types outside the Jazzy typestore and archie_msgs."""
         if self._writer is None:
             raise BagWriteError("bag is closed")
         if topic in self._connections:
@@ -72,7 +74,7 @@ class BagWriter:
             qos = topic_qos(topic)
         profiles = [qos.to_rosbags()] if isinstance(qos, TopicQos) else list(qos)
         if msgdef is None and msgtype not in self.typestore.fielddefs:
-            raise BagWriteError(f"message type {msgtype} of topic {topic} is not a ROS 2 Jazzy type")
+            raise BagWriteError(f"message type {msgtype} of topic {topic} is not a ROS 2 Jazzy or archie_msgs type")
         kwargs = {"msgdef": msgdef, "rihs01": rihs01} if msgdef is not None else {"typestore": self.typestore}
         self._connections[topic] = self._writer.add_connection(
             topic, msgtype, serialization_format="cdr", offered_qos_profiles=profiles, **kwargs)

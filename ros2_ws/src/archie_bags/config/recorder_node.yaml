@@ -1,12 +1,9 @@
+# Generated from the node's parameter spec by scripts/generate_node_configs.py: do not edit.
 recorder_node:
   ros__parameters:
+    # topics to record: '/name' (suite topic) or '/name:pkg/msg/Type' [1..1000 items]
     topics:
-      - /gait/joint_trajectory
-      - /gait/joint_reference
-      - /gait/support_phase
-      - /gait/pelvis_reference
-      - /gait/zmp_reference
-      - /gait/com_reference
+      - /gait/reference
       - /gait/walk_state
       - /archie/joint_command
       - /dynamics/left_foot_wrench
@@ -23,7 +20,10 @@ recorder_node:
       - /sim/pelvis_odometry
       - /sim/status
       - /robot_description
-    output_dir: ""
+    # bag directory to create (must not exist); empty = ./archie_bag_<date>_<time>
+    output_dir: ''
+    # storage plugin [one of mcap, sqlite3]
     storage: mcap
+    # at shutdown, wall seconds to keep taking pending messages [in [0, 30]]
     drain_timeout_s: 2.0
     use_sim_time: true

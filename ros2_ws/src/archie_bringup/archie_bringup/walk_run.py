@@ -38,7 +38,8 @@ EXIT_OK, EXIT_WALK_FAILED, EXIT_BAD_OPTIONS, EXIT_PIPELINE_FAILED = 0, 1, 2, 3
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="archie_walk", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--steps", type=int, default=2, help="number of forward steps before the closing step (default 2, the paper's example)")
+    p.add_argument("--steps", type=int, default=2,
+                   help="number of forward steps before the closing step (default 2, the paper's example)")
     p.add_argument("--step-length", type=float, nargs="+", default=[0.30],
                    help="step length(s) in m: one value for all steps or one per step (default 0.30)")
     p.add_argument("--time-mode", choices=("lockstep", "realtime"), default="lockstep")
@@ -191,10 +192,9 @@ def monitor_waits() -> list[str]:
     """The live monitor's start condition: every node's endpoints discovered ('[pub:]TOPIC=N':
     N subscribers, or with pub: N publishers). The gait plans in its constructor and can come
     up last."""
-    subs = {topics.JOINT_STATES: 1, topics.GAIT_JOINT_TRAJECTORY: 2, topics.JOINT_COMMAND: 1,
+    subs = {topics.JOINT_STATES: 1, topics.GAIT_REFERENCE: 2, topics.JOINT_COMMAND: 1,
             topics.SIM_PELVIS_ODOMETRY: 1, topics.SIM_STATUS: 2}
-    pubs = {topics.GAIT_JOINT_TRAJECTORY: 1, topics.GAIT_SUPPORT_PHASE: 1, topics.GAIT_PELVIS_REFERENCE: 1,
-            topics.JOINT_COMMAND: 1}
+    pubs = {topics.GAIT_REFERENCE: 1, topics.JOINT_COMMAND: 1}
     return [f"{t.name}={n}" for t, n in subs.items()] + [f"pub:{t.name}={n}" for t, n in pubs.items()]
 
 
@@ -322,7 +322,8 @@ def main(argv=None) -> int:
     summary["cpu_s_during_walk"] = cpu_walk
     summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
                     "sim_exit_code": sim_code, "time_mode": a.time_mode,
-                    "sched": a.sched if not procs.sched_refused else f"{a.sched} (refused: {', '.join(procs.sched_refused)})", "step_lengths_m": list(lengths)})
+                    "sched": a.sched if not procs.sched_refused else f"{a.sched} (refused: {', '.join(procs.sched_refused)})",
+                    "step_lengths_m": list(lengths)})
     summary["live"] = json.loads(live_path.read_text()) if live_path.exists() else None
     # The bag must hold every tick the simulator stepped (no data silently lost).
     ticks = ((summary["live"] or {}).get("status") or {}).get("ticks")

@@ -27,6 +27,8 @@ class Reference:
     pelvis_in_world: np.ndarray
     zmp_in_world_m: np.ndarray
     com_in_world_m: np.ndarray
+    pelvis_vel_in_world_m_s: np.ndarray    # (3,) linear; angular zero (the plan's pelvis is upright)
+    pelvis_acc_in_world_m_s2: np.ndarray   # (3,)
 
 
 class ReferenceStream:
@@ -110,7 +112,9 @@ class ReferenceStream:
         else:
             i = p.n - 1
         hold = state != WALKING
-        zero = np.zeros_like(p.qd_rad_s[i])
+        zero, zero3 = np.zeros_like(p.qd_rad_s[i]), np.zeros(3)
         return Reference(tick, tick * self.dt_ns, i, state, str(p.phase[i]), p.q_rad[i].copy(),
                          zero if hold else p.qd_rad_s[i].copy(), zero if hold else p.qdd_rad_s2[i].copy(),
-                         p.pelvis_in_world[i].copy(), p.zmp_ref_in_world_m[i].copy(), p.com_ref_in_world_m[i].copy())
+                         p.pelvis_in_world[i].copy(), p.zmp_ref_in_world_m[i].copy(), p.com_ref_in_world_m[i].copy(),
+                         zero3 if hold else p.pelvis_vel_in_world_m_s[i].copy(),
+                         zero3 if hold else p.pelvis_acc_in_world_m_s2[i].copy())

@@ -20,6 +20,8 @@ from typing import Sequence
 
 import numpy as np
 
+from .stamps import split_ns
+
 # Sentinels: values that cannot occur by chance in the rest of a small message.
 _SEC, _NANOSEC = 0x5EC0_A1B2, 0x3B9A_C9FE  # nanosec just below 1e9
 _FLOAT_BASE = 1.234567890123e-200
@@ -41,7 +43,8 @@ def _typestore():
     from rosbags.typesys import Stores, get_typestore
     global _STORE
     if _STORE is None:
-        _STORE = get_typestore(Stores.ROS2_JAZZY)
+        from .gait_reference import register_archie_types
+        _STORE = register_archie_types(get_typestore(Stores.ROS2_JAZZY))
     return _STORE
 
 
@@ -70,6 +73,14 @@ def _value(v):
     return v
 
 
+def serialize(msg) -> bytes:
+    """CDR bytes of an rclpy message, serialized by rosbags: alignment padding is always zero,
+    so equal messages give equal bytes (rclpy's own serialization leaves stale bytes in the
+    padding of variable-length messages such as DiagnosticArray)."""
+    ros_msg, typename = _to_rosbags(msg)
+    return bytes(_typestore().serialize_cdr(ros_msg, typename))
+
+
 def _find_once(data: bytes, pattern: bytes, what: str) -> int:
     at = data.find(pattern)
     if at < 0 or data.find(pattern, at + 1) >= 0:
@@ -81,8 +92,9 @@ class CdrTemplate:
     """Serialized `prototype` with a stamp and float64 fields to fill per message.
 
     float_fields: attribute paths of float fields (`'point.x'`; list items by index,
-    `'points.0.positions'`) or of float arrays with their length (`('position', 10)`), in the order `encode` takes the values. stamp_field: path of
-    the builtin_interfaces/Time to fill, or None. The prototype is not modified."""
+    `'points.0.positions'`) or of float arrays with their length (`('position', 10)`), in the order
+    `encode` takes the values. stamp_field: path of the builtin_interfaces/Time to fill, or None.
+    The prototype is not modified."""
 
     def __init__(self, prototype, float_fields: Sequence, stamp_field: str | None = "header.stamp"):
         from copy import deepcopy
@@ -127,7 +139,7 @@ class CdrTemplate:
             raise ValueError(f"cdr template: {self.size_values} float values expected, got {len(values)}")
         buf = bytearray(self._template)
         if self._stamp_at is not None:
-            self._stamp.pack_into(buf, self._stamp_at, *divmod(int(stamp_ns), 1_000_000_000))
+            self._stamp.pack_into(buf, self._stamp_at, *split_ns(stamp_ns))
         for at, first, packer in self._runs:
             packer.pack_into(buf, at, *values[first:first + packer.size // 8])
         return bytes(buf)

@@ -98,19 +98,10 @@ JOINT_COMMAND = Topic("/archie/joint_command", "sensor_msgs/msg/JointState", STR
                       "command")
 
 # -- the gait -----------------------------------------------------------------------------------
-GAIT_JOINT_TRAJECTORY = Topic("/gait/joint_trajectory", "trajectory_msgs/msg/JointTrajectory", STREAM, "", TICK, GAIT,
-                              (TORQUE, RECORDER), "one point: positions, velocities, accelerations (rad, rad/s, "
-                              "rad/s^2)", "command")
-GAIT_JOINT_REFERENCE = Topic("/gait/joint_reference", "sensor_msgs/msg/JointState", STREAM, "", TICK, GAIT, (RECORDER,),
-                             "position, velocity of the same tick (for people and bags)", "command")
-GAIT_SUPPORT_PHASE = Topic("/gait/support_phase", "std_msgs/msg/Header", STREAM, "", TICK, GAIT, (TORQUE, RECORDER),
-                           f"frame_id = the phase: {', '.join(PHASES)}", "command")
-GAIT_PELVIS_REFERENCE = Topic("/gait/pelvis_reference", "geometry_msgs/msg/PoseStamped", STREAM, WORLD_FRAME, TICK, GAIT,
-                              (TORQUE, RECORDER), "planned pelvis pose", "command")
-GAIT_ZMP_REFERENCE = Topic("/gait/zmp_reference", "geometry_msgs/msg/PointStamped", STREAM, WORLD_FRAME, TICK, GAIT,
-                           (RECORDER,), "planned ZMP", "command")
-GAIT_COM_REFERENCE = Topic("/gait/com_reference", "geometry_msgs/msg/PointStamped", STREAM, WORLD_FRAME, TICK, GAIT,
-                           (RECORDER,), "planned whole-body centre of mass", "command")
+GAIT_REFERENCE = Topic("/gait/reference", "archie_msgs/msg/GaitReference", STREAM, WORLD_FRAME, TICK, GAIT,
+                       (TORQUE, RECORDER), f"one tick of the plan: support_phase (0..2: {', '.join(PHASES)}), joint "
+                       "position, velocity, acceleration (rad, rad/s, rad/s^2), pelvis pose, twist, accel, CoM, ZMP",
+                       "command")
 GAIT_WALK_STATE = Topic("/gait/walk_state", "std_msgs/msg/String", LATCHED, "", "on change (transient local)", GAIT,
                         (RECORDER,), f"{', '.join(WALK_STATES)}", reader_depth=None)
 
@@ -127,8 +118,7 @@ GAIT_START = Service("/gait/start", "std_srvs/srv/Trigger", GAIT, "starts the wa
 
 # Every topic, in the order of docs/interfaces.md.
 ALL: tuple[Topic, ...] = (
-    GAIT_JOINT_TRAJECTORY, GAIT_JOINT_REFERENCE, GAIT_SUPPORT_PHASE, GAIT_PELVIS_REFERENCE, GAIT_ZMP_REFERENCE,
-    GAIT_COM_REFERENCE, GAIT_WALK_STATE,
+    GAIT_REFERENCE, GAIT_WALK_STATE,
     JOINT_COMMAND, *DYNAMICS_FOOT_WRENCH.values(), DYNAMICS_ZMP, DYNAMICS_ADMISSIBILITY,
     CLOCK, JOINT_STATES, *SIM_FOOT_WRENCH.values(), *SIM_ANKLE_WRENCH.values(), SIM_ZMP, SIM_PELVIS_ODOMETRY,
     SIM_STATUS, ROBOT_DESCRIPTION)

@@ -1,0 +1,158 @@
+"""archie_msgs/GaitReference: one control tick of the planned walk in one message
+(gait_node -> torque_node and the recorder; docs/interfaces.md).
+
+`register_archie_types(store)` adds the suite's own message types (from their installed .msg
+definitions) to a rosbags typestore: the CDR templates serialize with one, the bag writer
+registers its connections (definition, RIHS01 hash) with one. `GaitReferenceCodec` writes a
+tick as serialized CDR (keyword arguments, one template per support phase) and checks and
+reorders a received message into plain values.
+"""
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .vocabulary import PHASES, WORLD_FRAME
+
+GAIT_REFERENCE_TYPE = "archie_msgs/msg/GaitReference"
+# support_phase values: PHASE_DOUBLE_SUPPORT=0, PHASE_LEFT_STANCE=1, PHASE_RIGHT_STANCE=2 (the order of PHASES)
+PHASE_CODE = {p: i for i, p in enumerate(PHASES)}
+
+
+def _msg_file(package: str, name: str) -> Path:
+    """The installed share/<package>/msg/<name>.msg (ament index, else the prefix of the
+    Python environment the message package is installed in)."""
+    candidates = []
+    if os.environ.get("AMENT_PREFIX_PATH"):
+        try:
+            from ament_index_python.packages import get_package_share_directory
+            candidates.append(Path(get_package_share_directory(package)))
+        except (LookupError, OSError, ValueError):
+            pass
+    candidates.append(Path(sys.prefix) / "share" / package)
+    try:
+        import importlib.util
+        spec = importlib.util.find_spec(package)
+        if spec is not None and spec.origin:  # <prefix>/lib/pythonX.Y/site-packages/<package>/__init__.py
+            candidates.append(Path(spec.origin).resolve().parents[4] / "share" / package)
+    except (ImportError, IndexError, ValueError):
+        pass
+    for share in candidates:
+        path = share / "msg" / f"{name}.msg"
+        if path.is_file():
+            return path
+    raise FileNotFoundError(f"{package}/msg/{name}.msg not found (looked in {', '.join(map(str, candidates))}); "
+                            "build the interface packages with `bash scripts/build_interfaces.sh`")
+
+
+def gait_reference_msgdef() -> str:
+    """The text of the installed GaitReference.msg."""
+    return _msg_file("archie_msgs", "GaitReference").read_text()
+
+
+def register_archie_types(store):
+    """Register the suite's message types (archie_msgs/GaitReference) in a rosbags typestore
+    (once; a store that has them is left as it is). Returns the store."""
+    if GAIT_REFERENCE_TYPE not in store.fielddefs:
+        from rosbags.typesys import get_types_from_msg
+        store.register(get_types_from_msg(gait_reference_msgdef(), GAIT_REFERENCE_TYPE))
+    return store
+
+
+@dataclass(frozen=True)
+class DecodedReference:
+    """A received GaitReference in plain values (model joint order, SI, world frame)."""
+
+    stamp_ns: int
+    phase: str
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray | None       # None: the message carries no accelerations
+    pelvis_in_world: np.ndarray  # 4x4
+    pelvis_vel: np.ndarray       # (6,) linear, angular
+    pelvis_acc: np.ndarray       # (6,)
+    com: np.ndarray
+    zmp: np.ndarray
+
+
+def pose_to_matrix(pose) -> np.ndarray:
+    """geometry_msgs/Pose -> 4x4; ValueError on non-finite values or a non-unit quaternion."""
+    p, o = pose.position, pose.orientation
+    v = np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w], dtype=float)
+    if not np.all(np.isfinite(v)):
+        raise ValueError("pelvis pose has non-finite values")
+    quat = v[3:]
+    norm = np.linalg.norm(quat)
+    if abs(norm - 1.0) > 1e-3:
+        raise ValueError(f"pelvis orientation quaternion is not unit (norm {norm:.6g})")
+    x, y, z, w = quat / norm
+    t = np.eye(4)
+    t[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    t[:3, 3] = v[:3]
+    return t
+
+
+def _finite(what: str, values) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what} has non-finite values")
+    return arr
+
+
+class GaitReferenceCodec:
+    """GaitReference as serialized CDR for `joint_names` (model order), and its decoding."""
+
+    def __init__(self, joint_names):
+        from archie_msgs.msg import GaitReference
+
+        from .cdr_template import CdrTemplate
+        self.joint_names = list(joint_names)
+        n = len(self.joint_names)
+        floats = [("position", n), ("velocity", n), ("acceleration", n),
+                  *(f"pelvis_pose.position.{c}" for c in "xyz"), *(f"pelvis_twist.linear.{c}" for c in "xyz"),
+                  *(f"pelvis_accel.linear.{c}" for c in "xyz"), *(f"com.{c}" for c in "xyz"),
+                  *(f"zmp.{c}" for c in "xyz")]
+        self.templates = {}
+        for phase, code in PHASE_CODE.items():
+            msg = GaitReference(support_phase=code, joint_names=self.joint_names, position=[0.0] * n,
+                                velocity=[0.0] * n, acceleration=[0.0] * n)
+            msg.header.frame_id = WORLD_FRAME
+            msg.pelvis_pose.orientation.w = 1.0  # the plan's pelvis is upright; angular rates zero
+            self.templates[phase] = CdrTemplate(msg, floats)
+
+    def encode(self, stamp_ns: int, phase: str, q, qd, qdd, pelvis_xyz, pelvis_vel, pelvis_acc, com, zmp) -> bytes:
+        """One tick as CDR bytes (publish(bytes)): phase one of PHASES; q, qd, qdd in model
+        order; pelvis position, linear velocity and acceleration, CoM and ZMP in world."""
+        values = [*map(float, q), *map(float, qd), *map(float, qdd), *map(float, pelvis_xyz),
+                  *map(float, pelvis_vel), *map(float, pelvis_acc), *map(float, com), *map(float, zmp)]
+        return self.templates[phase].encode(stamp_ns, values)
+
+    def decode(self, msg, joint_names=None) -> DecodedReference:
+        """Checked plain values of a received GaitReference (rclpy message), joints reordered
+        into `joint_names` (default: the codec's). ValueError naming what is wrong: unknown
+        phase, joint names or counts, non-finite values, non-unit quaternion, frame."""
+        from .ros_common import reorder_joints
+        from .stamps import from_time_msg
+        names = self.joint_names if joint_names is None else list(joint_names)
+        stamp = from_time_msg(msg.header.stamp)
+        if msg.header.frame_id not in (WORLD_FRAME, ""):
+            raise ValueError(f"frame_id {msg.header.frame_id!r}, expected {WORLD_FRAME!r}")
+        code = int(msg.support_phase)
+        if not 0 <= code < len(PHASES):
+            raise ValueError(f"unknown support_phase {code}; expected 0..{len(PHASES) - 1} ({', '.join(PHASES)})")
+        q = reorder_joints(msg.joint_names, msg.position, names, "position")
+        qd = reorder_joints(msg.joint_names, msg.velocity, names, "velocity")
+        qdd = reorder_joints(msg.joint_names, msg.acceleration, names, "acceleration") if len(msg.acceleration) else None
+        tw, ac = msg.pelvis_twist, msg.pelvis_accel
+        vel = _finite("pelvis twist", [tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z])
+        acc = _finite("pelvis accel", [ac.linear.x, ac.linear.y, ac.linear.z, ac.angular.x, ac.angular.y, ac.angular.z])
+        com = _finite("com", [msg.com.x, msg.com.y, msg.com.z])
+        zmp = np.array([msg.zmp.x, msg.zmp.y, msg.zmp.z], dtype=float)  # NaN allowed: not an input of the dynamics
+        return DecodedReference(stamp, PHASES[code], q, qd, qdd, pose_to_matrix(msg.pelvis_pose), vel, acc, com, zmp)
+
