@@ -20,7 +20,8 @@ import tempfile
 from pathlib import Path
 
 from archie_description import load_model
-from archie_sim.sim_config import SimConfig, param_spec
+from archie_interfaces.parameters import defaults
+from archie_sim.sim_config import CORE_SPEC, SimConfig
 
 
 def pybullet_alone_rtf(sim_seconds: float) -> float:
@@ -31,7 +32,7 @@ def pybullet_alone_rtf(sim_seconds: float) -> float:
     bench_sim = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench_sim)
     model = load_model()
-    cfg = SimConfig.from_params({name: default for name, default, _ in param_spec()})
+    cfg = SimConfig.from_params(defaults(CORE_SPEC))
     _, _, _, torques, pelvis = bench_sim.bench_core(model, cfg, sim_seconds)
     return sim_seconds / bench_sim.bench_pybullet_alone(model, cfg, torques, pelvis)
 

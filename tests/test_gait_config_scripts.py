@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from archie_gait.gait_node import PARAMS, gait_params_from
+from archie_gait.gait_node import SPEC, gait_params_from
+from archie_interfaces.parameters import defaults
 from archie_gait.params import GaitParams
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -19,7 +20,7 @@ def test_yaml_defaults_equal_declared_defaults():
     from archie_description.model import load_model
     cfg = yaml.safe_load((ROOT / "ros2_ws/src/archie_gait/config/gait_node.yaml").read_text())
     values = cfg["gait_node"]["ros__parameters"]
-    declared = {name: default for name, default, _ in PARAMS}
+    declared = defaults(SPEC)
     assert set(values) == set(declared)
     for name, default in declared.items():
         assert values[name] == pytest.approx(default) if isinstance(default, float) else values[name] == default, name

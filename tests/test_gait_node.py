@@ -226,7 +226,7 @@ def test_trigger_start_and_standing_before(domain):
 
 
 @pytest.mark.parametrize("params, name", [
-    ({"single_support_s": -0.5}, "single_support_s"),
+    ({"single_support_s": -0.5}, "parameter single_support_s=-0.5: must be in (0, 5]"),
     ({"n_steps": 3, "step_length_m": 0.9}, "step_length_m"),
     ({"step_lengths_m": [0.3, 0.8]}, "step_lengths_m[1]"),
     ({"step_lengths_m": [0.3, 0.5]}, "step_lengths_m: unreachable at sample"),  # found by the per-sample reach check

@@ -1,4 +1,5 @@
-"""Every node's config/<node>.yaml holds exactly the defaults the node declares, so the
+"""Every node's config/<node>.yaml is generated from the node's parameter spec
+(scripts/generate_node_configs.py) and holds exactly the defaults the node declares, so the
 file a user edits and the node's own defaults cannot drift apart."""
 from __future__ import annotations
 
@@ -7,28 +8,28 @@ from pathlib import Path
 import pytest
 import yaml
 
+from archie_interfaces.parameters import defaults, node_configs, to_yaml
+
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 
 
-def _specs():
-    from archie_dynamics.params import PARAMETERS
-    from archie_gait.gait_node import PARAMS as GAIT
-    from archie_bags.recorder_node import PARAMS as RECORDER
-    from archie_bags.replay_node import PARAMS as REPLAY
-    from archie_sim.sim_config import param_spec
-    from archie_sim.sim_node import NODE_SPEC
-    return {("archie_dynamics", "torque_node"): list(PARAMETERS), ("archie_gait", "gait_node"): list(GAIT),
-            ("archie_sim", "sim_node"): param_spec() + list(NODE_SPEC),
-            ("archie_bags", "recorder_node"): list(RECORDER), ("archie_bags", "replay_node"): list(REPLAY)}
+@pytest.mark.parametrize("rel", list(node_configs()))
+def test_config_file_is_generated_from_the_spec(rel):
+    spec, node, extra = node_configs()[rel]
+    assert (SRC / rel).read_text() == to_yaml(spec, node, extra), \
+        f"{rel} is stale: run scripts/generate_node_configs.py"
 
 
-@pytest.mark.parametrize("pkg, node", list(_specs()))
-def test_config_file_equals_declared_defaults(pkg, node):
-    spec = {name: default for name, default, _ in _specs()[(pkg, node)]}
-    cfg = yaml.safe_load((SRC / pkg / "config" / f"{node}.yaml").read_text())
-    params = dict(cfg[node]["ros__parameters"])
-    params.pop("use_sim_time", None)  # rclpy's own parameter
-    params.pop("topics", None) if node == "replay_node" else None  # declared separately (string array)
-    assert set(params) == set(spec), (sorted(set(params) ^ set(spec)))
-    for name, default in spec.items():
-        assert params[name] == default, (name, params[name], default)
+@pytest.mark.parametrize("rel", list(node_configs()))
+def test_config_file_equals_declared_defaults(rel):
+    spec, node, extra = node_configs()[rel]
+    params = dict(yaml.safe_load((SRC / rel).read_text())[node]["ros__parameters"])
+    for name in extra:  # rclpy's own parameters (use_sim_time)
+        params.pop(name)
+    assert params == defaults(spec)
+
+
+def test_descriptions_do_not_narrate_history():
+    for spec, _, _ in node_configs().values():
+        for p in spec:
+            assert "the walk:" not in p.description and "seen:" not in p.description, p.name

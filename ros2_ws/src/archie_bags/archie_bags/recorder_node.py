@@ -13,17 +13,19 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+from archie_interfaces.parameters import Param
 from archie_interfaces.topics import SUITE_TOPICS, message_class, parse_topic_spec, topic_qos
 
 from .recording import Recorder
 from .writer import STORAGES, BagWriteError
 
-PARAMS = [
-    ("topics", list(SUITE_TOPICS), "topics to record: '/name' (suite topic) or '/name:pkg/msg/Type'"),
-    ("output_dir", "", "bag directory to create (must not exist); empty = ./archie_bag_<date>_<time>"),
-    ("storage", "mcap", "storage plugin: mcap or sqlite3"),
-    ("drain_timeout_s", 2.0, "at shutdown, wall seconds to keep taking pending messages (0..30)"),
-]
+SPEC = (
+    Param("topics", list(SUITE_TOPICS), "topics to record: '/name' (suite topic) or '/name:pkg/msg/Type'",
+          length=(1, 1000)),
+    Param("output_dir", "", "bag directory to create (must not exist); empty = ./archie_bag_<date>_<time>"),
+    Param("storage", "mcap", "storage plugin", choices=tuple(STORAGES)),
+    Param("drain_timeout_s", 2.0, "at shutdown, wall seconds to keep taking pending messages", bounds=(0.0, 30.0)),
+)
 
 
 def _qos_time(duration):
@@ -48,20 +50,15 @@ def offered_profiles(node, topic: str):
 def _make_node():
     from rclpy.node import Node
 
-    from archie_interfaces.ros_common import MatchWatch, declare_from_spec, end_spin, executor_kind, lean_subscription, take_all
+    from archie_interfaces.parameters import declare
+    from archie_interfaces.ros_common import MatchWatch, end_spin, executor_kind, lean_subscription, take_all
 
     class RecorderNode(Node):
         def __init__(self):
             super().__init__("recorder_node")
-            p = declare_from_spec(self, PARAMS)
             try:
+                p = declare(self, SPEC)
                 topics = dict(parse_topic_spec(s) for s in p["topics"])
-                if not topics:
-                    raise ValueError("parameter topics: empty list")
-                if p["storage"] not in STORAGES:
-                    raise ValueError(f"parameter storage: {p['storage']!r}, expected one of {sorted(STORAGES)}")
-                if not 0.0 <= float(p["drain_timeout_s"]) <= 30.0:
-                    raise ValueError(f"parameter drain_timeout_s: {p['drain_timeout_s']} outside 0..30")
                 classes = {t: message_class(m) for t, m in topics.items()}
                 path = p["output_dir"] or datetime.now().strftime("archie_bag_%Y%m%d_%H%M%S")
                 self.recorder = Recorder(Path(path), topics, p["storage"],

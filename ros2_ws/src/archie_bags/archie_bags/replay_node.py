@@ -13,53 +13,48 @@ import threading
 import time
 
 from archie_interfaces import topics
+from archie_interfaces.parameters import Param
 from archie_interfaces.topics import message_class
 
 from .reader import BagError, open_bag
 from .replay import ReplayOptions, header_timed, leads_with_stamp, playback_time_ns, replay_topics, schedule
 
-PARAMS = [
-    ("bag_path", "", "bag directory to replay (mcap or sqlite3)"),
-    ("rate", 1.0, "playback speed factor, (0, 1000]"),
-    ("start_offset_s", 0.0, "skip this many seconds of the bag's start (>= 0)"),
-    ("loop", False, "start again at the end"),
-    ("timing", "receive", "'receive': recorded (receive) times, like ros2 bag play; 'header': header stamps "
-                          "(tick times) for stamped messages, to re-run nodes against a lockstep recording"),
-    ("publish_clock", True, f"publish {topics.CLOCK.name} from the playback (bag) time"),
-    ("clock_rate_hz", 200.0, f"{topics.CLOCK.name} publication rate while playing (1..10000 Hz)"),
-    ("start_delay_s", 0.5, "wall seconds to wait before playing (discovery), 0..60"),
-    ("wait_for_subscribers", 0, "before playing, wait until every replayed topic has this many subscribers"),
-    ("wait_timeout_s", 10.0, "longest wait for subscribers (s)"),
-    ("exit_when_done", True, "end the node when the bag is played (without loop)"),
-]
+SPEC = (
+    Param("bag_path", "", "bag directory to replay (mcap or sqlite3)"),
+    Param("rate", 1.0, "playback speed factor", bounds=(0.0, 1000.0), exclusive=(True, False)),
+    Param("start_offset_s", 0.0, "skip this many seconds of the bag's start", bounds=(0.0, None)),
+    Param("topics", [""], "topics to replay; [''] or empty = every topic of the bag", type="str[]"),
+    Param("loop", False, "start again at the end"),
+    Param("timing", "receive", "'receive': recorded (receive) times, like ros2 bag play; 'header': header stamps "
+                               "(tick times) for stamped messages, to re-run nodes against a lockstep recording",
+          choices=("receive", "header")),
+    Param("publish_clock", True, f"publish {topics.CLOCK.name} from the playback (bag) time"),
+    Param("clock_rate_hz", 200.0, f"{topics.CLOCK.name} publication rate while playing (Hz)", bounds=(1.0, 10000.0)),
+    Param("start_delay_s", 0.5, "wall seconds to wait before playing (discovery)", bounds=(0.0, 60.0)),
+    Param("wait_for_subscribers", 0, "before playing, wait until every replayed topic has this many subscribers",
+          bounds=(0, 100)),
+    Param("wait_timeout_s", 10.0, "longest wait for subscribers (s)", bounds=(0.0, 3600.0)),
+    Param("exit_when_done", True, "end the node when the bag is played (without loop)"),
+)
 
 
 def _make_node():
-    from rcl_interfaces.msg import ParameterDescriptor, ParameterType
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
 
-    from archie_interfaces.ros_common import declare_from_spec, end_spin
+    from archie_interfaces.parameters import declare
+    from archie_interfaces.ros_common import end_spin
 
     class ReplayNode(Node):
         def __init__(self):
             super().__init__("replay_node")
-            p = declare_from_spec(self, PARAMS)
-            self.declare_parameter("topics", [""], ParameterDescriptor(
-                type=ParameterType.PARAMETER_STRING_ARRAY,
-                description="topics to replay; [''] or empty = every topic of the bag"))
-            selected = tuple(t for t in (self.get_parameter("topics").value or []) if t)
             try:
+                p = declare(self, SPEC)
+                selected = tuple(t for t in p["topics"] if t)
                 if not p["bag_path"]:
                     raise ValueError("parameter bag_path: empty (give the bag directory)")
                 self.options = ReplayOptions(float(p["rate"]), float(p["start_offset_s"]), selected, bool(p["loop"]),
                                              bool(p["publish_clock"]), str(p["timing"])).validated()
-                if not 1.0 <= float(p["clock_rate_hz"]) <= 10000.0:
-                    raise ValueError(f"parameter clock_rate_hz: {p['clock_rate_hz']} outside 1..10000")
-                if not 0.0 <= float(p["start_delay_s"]) <= 60.0:
-                    raise ValueError(f"parameter start_delay_s: {p['start_delay_s']} outside 0..60")
-                if int(p["wait_for_subscribers"]) < 0:
-                    raise ValueError("parameter wait_for_subscribers: must be >= 0")
                 self.bag = open_bag(p["bag_path"])
                 self.plan = replay_topics(self.bag.topics, self.options)
                 if self.options.start_offset_s * 1e9 > self.bag.duration_ns:

@@ -22,7 +22,6 @@ from .newton_euler import backward, forward, ground_wrench_on_stance_sole
 from .recursion_scalar import ScalarChain, frame_arrays
 
 PHASES = ("left_stance", "right_stance", "double_support")
-DISTRIBUTION_METHODS = ("zmp_ratio",)
 LEG_INDEX = {"left": 0, "right": 1}
 
 
@@ -79,17 +78,14 @@ class InverseDynamics:
     """Newton-Euler inverse dynamics (paper eq. 1-8) with contact handling and admissibility."""
 
     def __init__(self, model: ArchieModel, friction_coefficient: float = 0.6,
-                 double_support_root: str = "left", distribution_method: str = "zmp_ratio"):
+                 double_support_root: str = "left"):
         if not friction_coefficient > 0:
             raise ValueError(f"friction_coefficient must be positive, got {friction_coefficient}")
         if double_support_root not in STANCES:
             raise ValueError(f"double_support_root must be 'left' or 'right', got {double_support_root!r}")
-        if distribution_method not in DISTRIBUTION_METHODS:
-            raise ValueError(f"distribution_method must be one of {DISTRIBUTION_METHODS}, got {distribution_method!r}")
         self.model = model
         self.mu = float(friction_coefficient)
         self.ds_root = double_support_root
-        self.method = distribution_method
         self.chains = {s: build_chain(model, s) for s in STANCES}
         self.scalar_chains = {s: ScalarChain(c) for s, c in self.chains.items()}
         self.gravity_in_sole = np.array([0.0, 0.0, -model.gravity_m_s2])

@@ -1,6 +1,6 @@
 """Small rclpy helpers shared by all Archie nodes (the only module here importing rclpy).
 
-- `declare_from_spec`: declare parameters with descriptions and defaults, typed like the defaults.
+- `declare_from_spec`: declare parameters (archie_interfaces.parameters.declare: the spec's types and rules).
 - `reorder_joints`: validate a (names, values) pair against the model joint order.
 - `spin_node`, `make_executor`, `end_spin`: init, spin (rclpy's EventsExecutor where
   available), clean shutdown on SIGINT/SIGTERM or when the node calls `end_spin`.
@@ -91,59 +91,11 @@ class MatchWatch:
                     f"message type (docs/interfaces.md gives each topic's QoS)")
 
 
-def declare_from_spec(node, spec: Iterable[tuple[str, Any, str]]) -> dict[str, Any]:
-    """Declare (name, default, description) parameters; return their values, typed as the default.
-
-    Values come from the parameter file given with --ros-args --params-file, else defaults.
-    An integer given for a float parameter is accepted (1 -> 1.0); any other type mismatch
-    raises ValueError naming the parameter (spin_node turns it into a refusal to start).
-    The parameters are read once at start: later `ros2 param set` calls are rejected with a
-    reason instead of being silently ignored.
-    """
-    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-    values = {}
-    for name, default, description in spec:
-        node.declare_parameter(name, default, ParameterDescriptor(description=description, dynamic_typing=True))
-        values[name] = _typed_like(name, node.get_parameter(name).value, default)
-    names = set(values)
-
-    def reject_runtime_changes(params):
-        changed = sorted(p.name for p in params if p.name in names)
-        if changed:
-            return SetParametersResult(successful=False,
-                                       reason=f"{', '.join(changed)}: read at start only; restart the node to change")
-        return SetParametersResult(successful=True)
-
-    node.add_on_set_parameters_callback(reject_runtime_changes)
-    return values
-
-
-def _typed_like(name: str, value: Any, default: Any) -> Any:
-    """`value` converted to the type of `default` where that loses nothing, else ValueError."""
-    if isinstance(default, bool) or default is None:
-        if default is not None and not isinstance(value, bool):
-            raise ValueError(f"parameter {name}: expected true/false, got {value!r}")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"parameter {name}: expected a number, got {value!r}")
-        return float(value)
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"parameter {name}: expected an integer, got {value!r}")
-        return value
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise ValueError(f"parameter {name}: expected a string, got {value!r}")
-        return value
-    if isinstance(default, (list, tuple)):
-        if not isinstance(value, (list, tuple)) and not hasattr(value, "tolist"):
-            raise ValueError(f"parameter {name}: expected a list, got {value!r}")
-        items = list(value.tolist() if hasattr(value, "tolist") else value)
-        if default:
-            return [_typed_like(f"{name}[{i}]", v, default[0]) for i, v in enumerate(items)]
-        return items
-    return value
+def declare_from_spec(node, spec: Iterable[Any]) -> dict[str, Any]:
+    """Declare a node's parameters: `archie_interfaces.parameters.declare` (Param entries;
+    plain (name, default, description) tuples are taken as Params without rules)."""
+    from .parameters import Param, declare
+    return declare(node, [p if isinstance(p, Param) else Param(*p) for p in spec])
 
 
 def reorder_joints(names: Sequence[str], values: Sequence[float], expected: Sequence[str],
@@ -170,6 +122,9 @@ def _finite(out: np.ndarray, names: Sequence[str], field: str) -> np.ndarray:
         bad = [n for n, v in zip(names, out) if not math.isfinite(v)]
         raise ValueError(f"{field}: non-finite value for {bad}")
     return out
+
+
+stamp_to_ns = from_time_msg  # the name gait_node and torque_node import (archie_interfaces.stamps)
 
 
 def stamp_to_ns(stamp) -> int:

@@ -1,4 +1,4 @@
-"""Configuration of the hardware stand-in (ROS-free): defaults, validation, ROS parameter names.
+"""Configuration of the hardware stand-in (ROS-free): defaults, validation, the ROS parameter spec.
 
 Gains are per joint type. Defaults (feasibility study, docs/sim.md "Servo"): Kp 300 N m/rad on
 hips and knees, 200 on the ankles; Kd 2 N m s/rad on hips and knees, 0.5 on the ankles (the
@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from archie_description.model import JOINT_TYPES
+from archie_interfaces.parameters import Param, validate
 
 DEFAULT_KP_NM_PER_RAD = {"hip_roll": 300.0, "hip_pitch": 300.0, "knee": 300.0, "ankle_pitch": 200.0,
                          "ankle_roll": 200.0}
@@ -58,18 +59,26 @@ class SimConfig:
     def physics_dt_s(self) -> float:
         return 1.0 / self.physics_rate_hz
 
+    def as_params(self) -> dict[str, Any]:
+        """The flat ROS parameter values (kp_<type>_nm_per_rad etc.) of this configuration."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("kp_nm_per_rad", "kd_nms_per_rad")}
+        for jtype in JOINT_TYPES:
+            out[kp_param(jtype)] = self.kp_nm_per_rad.get(jtype)
+            out[kd_param(jtype)] = self.kd_nms_per_rad.get(jtype)
+        return out
+
     def errors(self) -> list[str]:
-        """Problems, each naming the ROS parameter; empty if the configuration is valid."""
+        """Problems, each naming the ROS parameter; empty if the configuration is valid: the
+        first value outside CORE_SPEC's rules, else the cross-field checks of the two rates."""
+        try:
+            validate(CORE_SPEC, self.as_params())
+        except ValueError as exc:
+            return [str(exc)]
         errs = []
-
-        def check(name, value, ok, what):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
-                errs.append(f"parameter {name}={value!r}: {what}")
-
-        check("physics_rate_hz", self.physics_rate_hz, lambda v: 100 <= v <= 20000, "must be in [100, 20000] Hz")
-        check("control_rate_hz", self.control_rate_hz, lambda v: 1 <= v <= self.physics_rate_hz,
-              "must be in [1, physics_rate_hz] Hz")
-        if not errs:
+        if self.control_rate_hz > self.physics_rate_hz:
+            errs.append(f"parameter control_rate_hz={self.control_rate_hz}: must be <= physics_rate_hz "
+                        f"({self.physics_rate_hz})")
+        else:
             ratio = self.physics_rate_hz / self.control_rate_hz
             if abs(ratio - round(ratio)) > 1e-9:
                 errs.append(f"parameter control_rate_hz={self.control_rate_hz}: physics_rate_hz/control_rate_hz "
@@ -77,18 +86,6 @@ class SimConfig:
             if abs(1e9 / self.control_rate_hz - round(1e9 / self.control_rate_hz)) > 1e-6:
                 errs.append(f"parameter control_rate_hz={self.control_rate_hz}: the tick must be an integer "
                             "number of nanoseconds")
-        for jtype in JOINT_TYPES:
-            check(kp_param(jtype), self.kp_nm_per_rad.get(jtype), lambda v: 0 <= v <= 1e5, "must be in [0, 1e5] N m/rad")
-            check(kd_param(jtype), self.kd_nms_per_rad.get(jtype), lambda v: 0 <= v <= 1e3, "must be in [0, 1e3] N m s/rad")
-        check("effort_limit_scale", self.effort_limit_scale, lambda v: 0 < v <= 10, "must be in (0, 10]")
-        check("lateral_friction", self.lateral_friction, lambda v: 0 <= v <= 10, "must be in [0, 10]")
-        check("fall_min_pelvis_height_m", self.fall_min_pelvis_height_m, lambda v: 0 <= v < 5, "must be in [0, 5) m")
-        check("fall_max_tilt_rad", self.fall_max_tilt_rad, lambda v: 0 < v <= math.pi, "must be in (0, pi] rad")
-        check("min_normal_force_n", self.min_normal_force_n, lambda v: 0 < v < 1e3, "must be in (0, 1000) N")
-        check("solver_iterations", self.solver_iterations, lambda v: 1 <= v <= 1000 and int(v) == v,
-              "must be an integer in [1, 1000]")
-        if not isinstance(self.gui, bool):
-            errs.append(f"parameter gui={self.gui!r}: must be a bool")
         return errs
 
     def validated(self) -> "SimConfig":
@@ -112,24 +109,35 @@ class SimConfig:
         return cfg
 
 
-def param_spec() -> list[tuple[str, Any, str]]:
-    """(name, default, description) of the SimCore parameters, for declare_from_spec."""
+def _core_spec() -> tuple[Param, ...]:
     d = SimConfig()
     spec = [
-        ("physics_rate_hz", d.physics_rate_hz, "physics step rate (Hz); an integer multiple of control_rate_hz"),
-        ("control_rate_hz", d.control_rate_hz, f"control tick rate (Hz): {topics.CLOCK.name}, measurements, one command per tick"),
+        Param("physics_rate_hz", d.physics_rate_hz, "physics step rate (Hz); an integer multiple of control_rate_hz",
+              bounds=(100.0, 20000.0)),
+        Param("control_rate_hz", d.control_rate_hz, f"control tick rate (Hz): {topics.CLOCK.name}, measurements, one "
+                                                    "command per tick; at most physics_rate_hz", bounds=(1.0, 20000.0)),
     ]
     for jtype in JOINT_TYPES:
-        spec.append((kp_param(jtype), d.kp_nm_per_rad[jtype], f"servo stiffness of the {jtype} joints (N m/rad)"))
+        spec.append(Param(kp_param(jtype), d.kp_nm_per_rad[jtype], f"servo stiffness of the {jtype} joints (N m/rad)",
+                          bounds=(0.0, 1e5)))
     for jtype in JOINT_TYPES:
-        spec.append((kd_param(jtype), d.kd_nms_per_rad[jtype], f"servo damping of the {jtype} joints (N m s/rad)"))
+        spec.append(Param(kd_param(jtype), d.kd_nms_per_rad[jtype], f"servo damping of the {jtype} joints (N m s/rad)",
+                          bounds=(0.0, 1e3)))
     spec += [
-        ("effort_limit_scale", d.effort_limit_scale, "servo torque limit as a multiple of the model's effort limit"),
-        ("lateral_friction", d.lateral_friction, "Coulomb friction coefficient foot-ground"),
-        ("gui", d.gui, "open the pybullet GUI (default headless)"),
-        ("fall_min_pelvis_height_m", d.fall_min_pelvis_height_m, "fall if the pelvis origin is below this height (m)"),
-        ("fall_max_tilt_rad", d.fall_max_tilt_rad, "fall if the pelvis z axis tilts more than this from vertical (rad)"),
-        ("min_normal_force_n", d.min_normal_force_n, "below this normal force a CoP/ZMP is undefined (NaN) (N)"),
-        ("solver_iterations", d.solver_iterations, "pybullet constraint solver iterations per step"),
+        Param("effort_limit_scale", d.effort_limit_scale, "servo torque limit as a multiple of the model's effort limit",
+              bounds=(0.0, 10.0), exclusive=(True, False)),
+        Param("lateral_friction", d.lateral_friction, "Coulomb friction coefficient foot-ground", bounds=(0.0, 10.0)),
+        Param("gui", d.gui, "open the pybullet GUI (default headless)"),
+        Param("fall_min_pelvis_height_m", d.fall_min_pelvis_height_m, "fall if the pelvis origin is below this height (m)",
+              bounds=(0.0, 5.0), exclusive=(False, True)),
+        Param("fall_max_tilt_rad", d.fall_max_tilt_rad, "fall if the pelvis z axis tilts more than this from vertical (rad)",
+              bounds=(0.0, math.pi), exclusive=(True, False)),
+        Param("min_normal_force_n", d.min_normal_force_n, "below this normal force a CoP/ZMP is undefined (NaN) (N)",
+              bounds=(0.0, 1000.0), exclusive=(True, True)),
+        Param("solver_iterations", d.solver_iterations, "pybullet constraint solver iterations per step",
+              bounds=(1, 1000)),
     ]
-    return spec
+    return tuple(spec)
+
+
+CORE_SPEC = _core_spec()  # the SimCore parameters (sim_node.SPEC adds the node's own)

@@ -29,41 +29,50 @@ from std_msgs.msg import String
 
 from archie_description.model import LEGS, load_model
 from archie_interfaces import topics
-from archie_interfaces.ros_common import (MatchWatch, declare_from_spec, end_spin, publisher_for, reorder_joints,
+from archie_interfaces.parameters import Param, declare
+from archie_interfaces.ros_common import (MatchWatch, end_spin, publisher_for, reorder_joints,
                                           spin_node, stamp_to_ns, subscription_for)
 
 from . import sim_messages as msgs
-from .sim_config import TIME_MODES, SimConfig, param_spec
+from .sim_config import CORE_SPEC, TIME_MODES, SimConfig
 from .sim_core import SimCore
 
 EXIT_OK, EXIT_BAD_PARAMS, EXIT_FELL, EXIT_LOCKSTEP_TIMEOUT = 0, 2, 3, 4
 
 
-NODE_SPEC = [
-    ("time_mode", "lockstep", "lockstep (advance a tick when its command arrived) or realtime (wall-clock paced)"),
-    ("duration_s", 0.0, "end the run after this much sim time (s); 0 = run until SIGINT"),
-    ("lockstep_timeout_s", 30.0, "lockstep: fail the run (exit 4) after waiting this long (wall s) for a command"),
-    ("clock_republish_period_s", 0.5, f"lockstep: re-publish {topics.CLOCK.name} this often (wall s) while waiting"),
-    ("status_period_s", 1.0, f"publish {topics.SIM_STATUS.name} every this much sim time (s)"),
-    ("start_wait_s", 10.0, "wait up to this long (wall s) for start_clock_subscribers matched clock "
-                           "subscribers (and, in lockstep, a matched command publisher) before tick 0"),
-    ("start_clock_subscribers", 1, f"matched {topics.CLOCK.name} subscriptions to wait for before tick 0 (one per node under "
-                                   "use_sim_time and the recorder: a reader not yet matched would miss tick 0)"),
-    ("start_status_subscribers", 0, f"matched {topics.SIM_STATUS.name} subscriptions to wait for before tick 0 (e.g. a recorder "
-                                    "and a live monitor)"),
-    ("start_grace_s", 0.5, "then wait this long (wall s) more for the other subscribers' discovery"),
-    ("start_subscribers", 0, "before tick 0 also wait (up to start_wait_s) until every measurement topic has "
-                             "this many matched subscribers (1 = a recorder: no tick missing from its bag)"),
-    ("realtime_max_catchup_ticks", 10, "realtime: at most this many overdue ticks run back to back"),
-]
+SPEC = CORE_SPEC + (
+    Param("time_mode", "lockstep", "lockstep (advance a tick when its command arrived) or realtime (wall-clock paced)",
+          choices=TIME_MODES),
+    Param("duration_s", 0.0, "end the run after this much sim time (s); 0 = run until SIGINT", bounds=(0.0, 1e6)),
+    Param("lockstep_timeout_s", 30.0, "lockstep: fail the run (exit 4) after waiting this long (wall s) for a command",
+          bounds=(1e-3, 1e6)),
+    Param("clock_republish_period_s", 0.5, f"lockstep: re-publish {topics.CLOCK.name} this often (wall s) while waiting",
+          bounds=(1e-3, 1e6)),
+    Param("status_period_s", 1.0, f"publish {topics.SIM_STATUS.name} every this much sim time (s)", bounds=(1e-6, 1e6)),
+    Param("start_wait_s", 10.0, "wait up to this long (wall s) for start_clock_subscribers matched clock "
+                                "subscribers (and, in lockstep, a matched command publisher) before tick 0",
+          bounds=(0.0, 1e6)),
+    Param("start_clock_subscribers", 1, f"matched {topics.CLOCK.name} subscriptions to wait for before tick 0 (one per "
+                                        "node under use_sim_time and the recorder: a reader not yet matched would miss "
+                                        "tick 0)", bounds=(0, 100)),
+    Param("start_status_subscribers", 0, f"matched {topics.SIM_STATUS.name} subscriptions to wait for before tick 0 (e.g. a "
+                                         "recorder and a live monitor)", bounds=(0, 100)),
+    Param("start_grace_s", 0.5, "then wait this long (wall s) more for the other subscribers' discovery",
+          bounds=(0.0, 1e6)),
+    Param("start_subscribers", 0, "before tick 0 also wait (up to start_wait_s) until every measurement topic has "
+                                  "this many matched subscribers (1 = a recorder: no tick missing from its bag)",
+          bounds=(0, 100)),
+    Param("realtime_max_catchup_ticks", 10, "realtime: at most this many overdue ticks run back to back",
+          bounds=(1, 10000)),
+)
 
 
 class SimNode(Node):
     def __init__(self):
         super().__init__("sim_node")
-        self.p = declare_from_spec(self, param_spec() + NODE_SPEC)
+        self.p = declare(self, SPEC)  # types and ranges; ValueError: spin_node refuses to start (exit 2)
         self.cfg = SimConfig.from_params(self.p)
-        errors = self.cfg.errors() + self._node_param_errors()
+        errors = self.cfg.errors()  # the cross-field checks of the two rates
         if errors:
             for e in errors:
                 self.get_logger().error(e)
@@ -114,24 +123,6 @@ class SimNode(Node):
             f"{self.cfg.control_rate_hz:g} Hz, duration {self.p['duration_s']:g} s, gui {self.cfg.gui}")
         if self.get_parameter("use_sim_time").value:
             self.get_logger().info("use_sim_time is true: ignored, sim_node is the clock source (own tick counter)")
-
-    def _node_param_errors(self) -> list[str]:
-        p, errs = self.p, []
-        if p["time_mode"] not in TIME_MODES:
-            errs.append(f"parameter time_mode={p['time_mode']!r}: must be one of {', '.join(TIME_MODES)}")
-        for name, lo in (("duration_s", 0.0), ("lockstep_timeout_s", 1e-3), ("clock_republish_period_s", 1e-3),
-                         ("status_period_s", 1e-6), ("start_wait_s", 0.0), ("start_grace_s", 0.0)):
-            v = p[name]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < lo:
-                errs.append(f"parameter {name}={v!r}: must be a finite number >= {lo}")
-        v = p["realtime_max_catchup_ticks"]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            errs.append(f"parameter realtime_max_catchup_ticks={v!r}: must be an integer >= 1")
-        for name in ("start_subscribers", "start_clock_subscribers", "start_status_subscribers"):
-            v = p[name]
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                errs.append(f"parameter {name}={v!r}: must be an integer >= 0")
-        return errs
 
     # --- start ---------------------------------------------------------------------------------
     def _measurement_publishers(self) -> list:

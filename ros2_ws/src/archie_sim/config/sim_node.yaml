@@ -1,63 +1,63 @@
-# sim_node defaults (docs/sim.md). Units in the names: nm_per_rad = N m/rad, nms_per_rad = N m s/rad.
+# Generated from the node's parameter spec by scripts/generate_node_configs.py: do not edit.
 sim_node:
   ros__parameters:
-    # physics step rate (Hz); an integer multiple of control_rate_hz
+    # physics step rate (Hz); an integer multiple of control_rate_hz [in [100, 20000]]
     physics_rate_hz: 1000.0
-    # control tick rate (Hz): /clock, measurements, one command per tick
+    # control tick rate (Hz): /clock, measurements, one command per tick; at most physics_rate_hz [in [1, 20000]]
     control_rate_hz: 200.0
-    # servo stiffness of the hip_roll joints (N m/rad)
+    # servo stiffness of the hip_roll joints (N m/rad) [in [0, 100000]]
     kp_hip_roll_nm_per_rad: 300.0
-    # servo stiffness of the hip_pitch joints (N m/rad)
+    # servo stiffness of the hip_pitch joints (N m/rad) [in [0, 100000]]
     kp_hip_pitch_nm_per_rad: 300.0
-    # servo stiffness of the knee joints (N m/rad)
+    # servo stiffness of the knee joints (N m/rad) [in [0, 100000]]
     kp_knee_nm_per_rad: 300.0
-    # servo stiffness of the ankle_pitch joints (N m/rad)
+    # servo stiffness of the ankle_pitch joints (N m/rad) [in [0, 100000]]
     kp_ankle_pitch_nm_per_rad: 200.0
-    # servo stiffness of the ankle_roll joints (N m/rad)
+    # servo stiffness of the ankle_roll joints (N m/rad) [in [0, 100000]]
     kp_ankle_roll_nm_per_rad: 200.0
-    # servo damping of the hip_roll joints (N m s/rad)
+    # servo damping of the hip_roll joints (N m s/rad) [in [0, 1000]]
     kd_hip_roll_nms_per_rad: 2.0
-    # servo damping of the hip_pitch joints (N m s/rad)
+    # servo damping of the hip_pitch joints (N m s/rad) [in [0, 1000]]
     kd_hip_pitch_nms_per_rad: 2.0
-    # servo damping of the knee joints (N m s/rad)
+    # servo damping of the knee joints (N m s/rad) [in [0, 1000]]
     kd_knee_nms_per_rad: 2.0
-    # servo damping of the ankle_pitch joints (N m s/rad)
+    # servo damping of the ankle_pitch joints (N m s/rad) [in [0, 1000]]
     kd_ankle_pitch_nms_per_rad: 0.5
-    # servo damping of the ankle_roll joints (N m s/rad)
+    # servo damping of the ankle_roll joints (N m s/rad) [in [0, 1000]]
     kd_ankle_roll_nms_per_rad: 0.5
-    # servo torque limit as a multiple of the model's effort limit
+    # servo torque limit as a multiple of the model's effort limit [in (0, 10]]
     effort_limit_scale: 1.0
-    # Coulomb friction coefficient foot-ground
+    # Coulomb friction coefficient foot-ground [in [0, 10]]
     lateral_friction: 1.0
     # open the pybullet GUI (default headless)
     gui: false
-    # fall if the pelvis origin is below this height (m)
+    # fall if the pelvis origin is below this height (m) [in [0, 5)]
     fall_min_pelvis_height_m: 0.35
-    # fall if the pelvis z axis tilts more than this from vertical (rad)
+    # fall if the pelvis z axis tilts more than this from vertical (rad) [in (0, pi]]
     fall_max_tilt_rad: 0.6
-    # below this normal force a CoP/ZMP is undefined (NaN) (N)
+    # below this normal force a CoP/ZMP is undefined (NaN) (N) [in (0, 1000)]
     min_normal_force_n: 1.0
-    # pybullet constraint solver iterations per step
+    # pybullet constraint solver iterations per step [in [1, 1000]]
     solver_iterations: 50
-    # lockstep (advance a tick when its command arrived) or realtime (wall-clock paced)
+    # lockstep (advance a tick when its command arrived) or realtime (wall-clock paced) [one of lockstep, realtime]
     time_mode: lockstep
-    # end the run after this much sim time (s); 0 = run until SIGINT
+    # end the run after this much sim time (s); 0 = run until SIGINT [in [0, 1e+06]]
     duration_s: 0.0
-    # lockstep: fail the run (exit 4) after waiting this long (wall s) for a command
+    # lockstep: fail the run (exit 4) after waiting this long (wall s) for a command [in [0.001, 1e+06]]
     lockstep_timeout_s: 30.0
-    # lockstep: re-publish /clock this often (wall s) while waiting
+    # lockstep: re-publish /clock this often (wall s) while waiting [in [0.001, 1e+06]]
     clock_republish_period_s: 0.5
-    # publish /sim/status every this much sim time (s)
+    # publish /sim/status every this much sim time (s) [in [1e-06, 1e+06]]
     status_period_s: 1.0
-    # wait up to this long (wall s) for start_clock_subscribers matched /clock subscribers (and, in lockstep, a matched command publisher) before tick 0
+    # wait up to this long (wall s) for start_clock_subscribers matched clock subscribers (and, in lockstep, a matched command publisher) before tick 0 [in [0, 1e+06]]
     start_wait_s: 10.0
-    # matched /clock subscriptions to wait for before tick 0 (the walk: 5, every node's; a reader not yet matched would miss tick 0)
+    # matched /clock subscriptions to wait for before tick 0 (one per node under use_sim_time and the recorder: a reader not yet matched would miss tick 0) [in [0, 100]]
     start_clock_subscribers: 1
-    # matched /sim/status subscriptions to wait for before tick 0 (the walk: 2, the recorder and the live monitor)
+    # matched /sim/status subscriptions to wait for before tick 0 (e.g. a recorder and a live monitor) [in [0, 100]]
     start_status_subscribers: 0
-    # then wait this long (wall s) more for the other subscribers' discovery
+    # then wait this long (wall s) more for the other subscribers' discovery [in [0, 1e+06]]
     start_grace_s: 0.5
-    # before tick 0 also wait until every measurement topic has this many matched subscribers (1 = a recorder)
+    # before tick 0 also wait (up to start_wait_s) until every measurement topic has this many matched subscribers (1 = a recorder: no tick missing from its bag) [in [0, 100]]
     start_subscribers: 0
-    # realtime: at most this many overdue ticks run back to back
+    # realtime: at most this many overdue ticks run back to back [in [1, 10000]]
     realtime_max_catchup_ticks: 10
