@@ -31,14 +31,14 @@ def best_of(fn, repeats: int) -> float:
 
 
 def bench_core(model, n: int, repeats: int) -> None:
-    from fixtures.pinocchio_reference import PinocchioReference
+    from fixtures.pinocchio_dynamics import PinocchioDynamics
     from archie_dynamics.solver import InverseDynamics
     rng = np.random.default_rng(0)
     lo = np.array([j.lower_rad for j in model.joints])
     hi = np.array([j.upper_rad for j in model.joints])
     q, qd, qdd = rng.uniform(lo, hi, (n, 10)), rng.uniform(-5, 5, (n, 10)), rng.uniform(-50, 50, (n, 10))
     dyn = InverseDynamics(model)
-    ref = PinocchioReference(model)
+    ref = PinocchioDynamics(model)
     motion = [ref.base_motion(q[k], qd[k], qdd[k], "left") for k in range(n)]
     pm, data = ref.pm, ref.data
 

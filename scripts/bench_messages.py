@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark (issue 5): what the walk's messages alone cost, against pybullet alone.
+"""Benchmark: what the walk's messages alone cost, against pybullet alone.
 
     python scripts/bench_messages.py [--ticks 1980] [--repeat 1] [--sched batch|other] [--busy-us 0]
 

@@ -24,18 +24,32 @@ import numpy as np
 import pybullet as pb
 
 from archie_description.model import load_model
+from archie_sim import sim_core
 from archie_sim.sim_config import SimConfig
 from archie_sim.sim_core import SimCore
 from fixtures.sim_statics import standing_statics
 
 
+class RecordingServo:
+    """sim_core's servo law, keeping the torque it returns for every physics step."""
+
+    def __init__(self, servo):
+        self.servo, self.torques = servo, []
+
+    def __call__(self, *args):
+        tau = self.servo(*args)
+        self.torques.append(tau)
+        return tau
+
+
 def bench_core(model, cfg: SimConfig, sim_s: float):
     """(total wall, wall in step_tick, wall in measure, torques of every physics step, final pelvis)."""
     core = SimCore(model, cfg)
+    servo = sim_core.servo_torque_nm
+    recorder = sim_core.servo_torque_nm = RecordingServo(servo)
     try:
         tau_ff, _ = standing_statics(model)
         core.set_command(core.q_nominal, np.zeros(core.n), tau_ff)
-        core.torque_log = []
         ticks = int(sim_s * cfg.control_rate_hz)
         t_step = t_meas = 0.0
         t0 = time.perf_counter()
@@ -48,8 +62,9 @@ def bench_core(model, cfg: SimConfig, sim_s: float):
             t_step += b - a
         wall = time.perf_counter() - t0
         assert not m.fallen
-        return wall, t_step, t_meas, [t.tolist() for t in core.torque_log], core.pelvis_state()[0]
+        return wall, t_step, t_meas, [t.tolist() for t in recorder.torques], core.pelvis_state()[0]
     finally:
+        sim_core.servo_torque_nm = servo
         core.close()
 
 

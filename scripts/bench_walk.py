@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark (issue 5): real-time factor of the lockstep walk with all nodes as processes,
+"""Benchmark: real-time factor of the lockstep walk with all nodes as processes,
 against pybullet alone stepping the same robot at the same physics rate, in one run.
 
     python scripts/bench_walk.py [--steps 2] [--executors events single] [--scheds batch other] [--repeat 2]
@@ -73,7 +73,8 @@ def main() -> int:
         print(f"{'  pipeline / pybullet-alone':<52}{s['real_time_factor'] / alone:>8.3f}")
         cpu = s.get("cpu_s_during_walk") or {}
         if cpu:
-            print("  CPU seconds during the walk: " + ", ".join(f"{n} {v:.1f}" for n, v in sorted(cpu.items(), key=lambda kv: -kv[1]))
+            by_cpu = sorted(cpu.items(), key=lambda kv: -kv[1])
+            print("  CPU seconds during the walk: " + ", ".join(f"{n} {v:.1f}" for n, v in by_cpu)
                   + f"  (total {sum(cpu.values()):.1f})")
     return 0
 

@@ -14,7 +14,7 @@ def model():
 
 
 @pytest.fixture(scope="session")
-def ref(model):
-    """Pinocchio reference dynamics on the generated URDF (shared by the dynamics tests)."""
-    from fixtures.pinocchio_reference import PinocchioReference
-    return PinocchioReference(model)
+def pin_dyn(model):
+    """Pinocchio cross-check dynamics on the generated URDF (shared by the dynamics tests)."""
+    from fixtures.pinocchio_dynamics import PinocchioDynamics
+    return PinocchioDynamics(model)

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from ros_helpers import NodeProcess, next_domain_id, ros_env, wait_for
+from ros_helpers import NodeProcess, next_domain_id, ros_env
 
 pytestmark = pytest.mark.timeout(60)
 

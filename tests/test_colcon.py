@@ -1,4 +1,4 @@
-"""The workspace builds the ROS way (issue 2, item 6): colcon build into a temporary folder,
+"""The workspace builds the ROS way: colcon build into a temporary folder,
 every node executable lands at install/<pkg>/lib/<pkg>/<exe> (so `ros2 run <pkg> <exe>` finds
 it), every package is in the ament index, and the installed URDF is found through
 ament_index_python."""

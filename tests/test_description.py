@@ -1,4 +1,4 @@
-"""Foundation checks (issue 2): the parameter file, its loader, the URDF and the DH chain."""
+"""Foundation checks: the parameter file, its loader, the URDF and the DH chain."""
 from __future__ import annotations
 
 import copy

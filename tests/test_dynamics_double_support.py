@@ -24,7 +24,9 @@ def random_double_support(model, n, seed):
         mid = right / 2
         p0 = np.array([mid[0] + rng.uniform(-0.06, 0.06), mid[1] + rng.uniform(-0.06, 0.06), rng.uniform(0.48, 0.56)])
         amp, w, phi = rng.uniform(-0.04, 0.04, 3), rng.uniform(2, 12, 3), rng.uniform(0, 2 * np.pi, 3)
-        pelvis = lambda t, p0=p0, amp=amp, w=w, phi=phi: p0 + amp * np.sin(w * np.asarray(t)[..., None] + phi)
+
+        def pelvis(t, p0=p0, amp=amp, w=w, phi=phi):
+            return p0 + amp * np.sin(w * np.asarray(t)[..., None] + phi)
         soles = {"left": lambda t: np.broadcast_to(np.zeros(3), np.shape(t) + (3,)),
                  "right": lambda t, r=right: np.broadcast_to(r, np.shape(t) + (3,))}
         try:
@@ -48,7 +50,7 @@ def sum_at_com(res, k, com):
 
 
 @pytest.mark.parametrize("root", ["left", "right"])
-def test_sum_of_foot_wrenches_is_centroidal_momentum_rate_plus_gravity(model, ref, root):
+def test_sum_of_foot_wrenches_is_centroidal_momentum_rate_plus_gravity(model, pin_dyn, root):
     q, qd, qdd = random_double_support(model, 200, seed=10)
     dyn = InverseDynamics(model, double_support_root=root)
     res = dyn.batch(q, qd, qdd, "double_support")
@@ -56,29 +58,29 @@ def test_sum_of_foot_wrenches_is_centroidal_momentum_rate_plus_gravity(model, re
     assert np.any((shares > 0.05) & (shares < 0.95)), "no sample splits the load"
     worst = 0.0
     for k in range(len(q)):
-        dhg, com, mass = ref.centroidal_wrench(q[k], qd[k], qdd[k], root)
+        dhg, com, mass = pin_dyn.centroidal_wrench(q[k], qd[k], qdd[k], root)
         expected = dhg + np.array([0, 0, mass * model.gravity_m_s2, 0, 0, 0])
         worst = max(worst, np.abs(sum_at_com(res, k, com) - expected).max())
         other = "right" if root == "left" else "left"
-        np.testing.assert_allclose(res.other_sole_in_root[k], ref.sole_pose(q[k], root, other), atol=1e-12)
+        np.testing.assert_allclose(res.other_sole_in_root[k], pin_dyn.sole_pose(q[k], root, other), atol=1e-12)
     assert worst < 1e-8, worst
 
 
 @pytest.mark.parametrize("root", ["left", "right"])
-def test_torques_consistent_with_the_split(model, ref, root):
+def test_torques_consistent_with_the_split(model, pin_dyn, root):
     """Pinocchio rnea with both foot wrenches as external forces: zero free-flyer residual and
     the same joint torques."""
     q, qd, qdd = random_double_support(model, 100, seed=11)
     res = InverseDynamics(model, double_support_root=root).batch(q, qd, qdd, "double_support")
-    pm, data = ref.pm, ref.data
+    pm, data = pin_dyn.pm, pin_dyn.data
     for k in range(len(q)):
-        q_full, v_full, a_full = ref.base_motion(q[k], qd[k], qdd[k], root)
+        q_full, v_full, a_full = pin_dyn.base_motion(q[k], qd[k], qdd[k], root)
         pin.framesForwardKinematics(pm, data, q_full)
         fext = [pin.Force.Zero() for _ in range(pm.njoints)]
         for leg, i in LEG.items():
-            sole = data.oMf[ref.sole_frame[leg]]
+            sole = data.oMf[pin_dyn.sole_frame[leg]]
             w = pin.Force(res.foot_wrench[k, i, :3], res.foot_wrench[k, i, 3:])
-            fext[ref.ankle_joint[leg]] = data.oMi[ref.ankle_joint[leg]].actInv(sole.act(w))
+            fext[pin_dyn.ankle_joint[leg]] = data.oMi[pin_dyn.ankle_joint[leg]].actInv(sole.act(w))
         tau = pin.rnea(pm, data, q_full, v_full, a_full, fext)
         assert np.abs(tau[:6]).max() < 1e-8
         np.testing.assert_allclose(res.tau_nm[k], tau[6:], rtol=0, atol=1e-8)

@@ -29,13 +29,13 @@ def test_every_body_is_on_one_link(model, dyn):
 
 
 @pytest.mark.parametrize("stance", ["left", "right"])
-def test_random_single_support_matches_pinocchio(model, dyn, ref, stance):
+def test_random_single_support_matches_pinocchio(model, dyn, pin_dyn, stance):
     q, qd, qdd = random_motion(model, N_RANDOM, seed=1 if stance == "left" else 2)
     res = dyn.batch(q, qd, qdd, f"{stance}_stance")
     leg = 0 if stance == "left" else 1
     worst_tau = worst_wrench = 0.0
     for k in range(N_RANDOM):
-        tau, wrench, base_residual = ref.single_support(q[k], qd[k], qdd[k], stance)
+        tau, wrench, base_residual = pin_dyn.single_support(q[k], qd[k], qdd[k], stance)
         assert np.abs(base_residual).max() < 1e-9  # fext balances the free flyer
         worst_tau = max(worst_tau, np.abs(res.tau_nm[k] - tau).max())
         worst_wrench = max(worst_wrench, np.abs(res.foot_wrench[k, leg] - wrench).max())
@@ -66,7 +66,7 @@ def test_per_sample_equals_batch(model, dyn, phase):
 
 
 @pytest.mark.parametrize("stance", ["left", "right"])
-def test_static_weight_and_generalized_gravity(model, dyn, ref, stance):
+def test_static_weight_and_generalized_gravity(model, dyn, pin_dyn, stance):
     q, _, _ = random_motion(model, 50, seed=4)
     q[0] = model.nominal_joint_positions_rad()
     zero = np.zeros_like(q)
@@ -77,9 +77,9 @@ def test_static_weight_and_generalized_gravity(model, dyn, ref, stance):
     np.testing.assert_allclose(res.foot_wrench[:, leg, :2], 0.0, atol=1e-10)
     np.testing.assert_allclose(res.foot_wrench[:, leg, 5], 0.0, atol=1e-10)
     for k in range(len(q)):
-        np.testing.assert_allclose(res.tau_nm[k], ref.static_torques(q[k], stance), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(res.tau_nm[k], pin_dyn.static_torques(q[k], stance), rtol=0, atol=1e-9)
     # the static ZMP is the ground projection of the whole-body CoM
-    _, com, _ = ref.centroidal_wrench(q[0], zero[0], zero[0], stance)
+    _, com, _ = pin_dyn.centroidal_wrench(q[0], zero[0], zero[0], stance)
     np.testing.assert_allclose(res.zmp_m[0, :2], com[:2], atol=1e-12)
 
 

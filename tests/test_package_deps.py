@@ -1,4 +1,4 @@
-"""Each package's package.xml declares what its Python code imports (issue 2: real
+"""Each package's package.xml declares what its Python code imports (real
 dependencies), so rosdep/colcon on a ROS install resolves them."""
 from __future__ import annotations
 

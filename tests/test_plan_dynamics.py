@@ -1,4 +1,4 @@
-"""Cross-package check (issue 4): the gait's plan, fed to the inverse-dynamics core, is
+"""Cross-package check: the gait's plan, fed to the inverse-dynamics core, is
 physically admissible at every sample (positive normal forces, ZMP inside the support
 polygon, friction inside the cone) and its dynamics ZMP follows the planned ZMP."""
 from __future__ import annotations

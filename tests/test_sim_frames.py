@@ -4,10 +4,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from archie_description.frames import matrix_from_quat_xyzw, pose_matrix, pose_to_matrix, quat_xyzw_from_matrix
 from archie_sim.sim_contacts import (ankle_sensor_to_sole, cop_in_sole_m, transform_wrench,
                                      wrench_at_point_in_frame, zmp_in_world_m)
 from archie_sim.sim_frames import (cross3, inertial_pose_from_link, link_pose_from_inertial,
-                                   link_twist_from_inertial, quat_xyzw_from_rot, rot_from_quat_xyzw, sum_cross3, tilt_rad)
+                                   link_twist_from_inertial, sum_cross3, tilt_rad)
 from archie_sim.sim_servo import per_joint, servo_torque_nm
 
 RNG = np.random.default_rng(7)
@@ -15,16 +16,34 @@ RNG = np.random.default_rng(7)
 
 def random_rot() -> np.ndarray:
     q = RNG.normal(size=4)
-    return rot_from_quat_xyzw(q / np.linalg.norm(q))
+    return matrix_from_quat_xyzw(q / np.linalg.norm(q))
 
 
 def test_quaternion_round_trip_and_rotation():
     for _ in range(50):
         r = random_rot()
         assert np.allclose(r.T @ r, np.eye(3), atol=1e-12) and np.isclose(np.linalg.det(r), 1.0)
-        assert np.allclose(rot_from_quat_xyzw(quat_xyzw_from_rot(r)), r, atol=1e-12)
+        assert np.allclose(matrix_from_quat_xyzw(quat_xyzw_from_matrix(r)), r, atol=1e-12)
     # 90 deg about z maps x to y
-    assert np.allclose(rot_from_quat_xyzw([0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)]) @ [1, 0, 0], [0, 1, 0])
+    assert np.allclose(matrix_from_quat_xyzw([0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)]) @ [1, 0, 0], [0, 1, 0])
+    assert quat_xyzw_from_matrix(matrix_from_quat_xyzw([0, 0, 0, -1.0])).tolist() == [0, 0, 0, 1.0]  # w >= 0
+
+
+def test_conversions_validate_the_quaternion():
+    for bad in ([0, 0, 0, 0], [0, 0, 0, 1.01], [np.nan, 0, 0, 1]):
+        with pytest.raises(ValueError, match="quaternion"):
+            matrix_from_quat_xyzw(bad)
+    with pytest.raises(ValueError, match="position"):
+        pose_matrix([np.inf, 0, 0], [0, 0, 0, 1])
+
+    class Vec:
+        def __init__(self, **kw):
+            self.__dict__.update(kw)
+    q = np.array([0.1, -0.2, 0.3, 0.9]) / np.linalg.norm([0.1, -0.2, 0.3, 0.9])
+    pose = Vec(position=Vec(x=1.0, y=2.0, z=3.0), orientation=Vec(**dict(zip("xyzw", q * 1.0005))))
+    t = pose_to_matrix(pose)    # a message quaternion a little off unit is normalised (tolerance 1e-3)
+    assert np.allclose(t[:3, :3], matrix_from_quat_xyzw(q), atol=1e-15) and t[:3, 3].tolist() == [1.0, 2.0, 3.0]
+    assert np.allclose(t, pose_matrix([1, 2, 3], q), atol=1e-15)
 
 
 def test_cross_helpers_match_numpy():
@@ -34,7 +53,7 @@ def test_cross_helpers_match_numpy():
 
 
 def test_link_pose_and_twist_from_inertial_frame():
-    local_pos, local_q = np.array([0.075, 0.0, -0.015]), quat_xyzw_from_rot(random_rot())
+    local_pos, local_q = np.array([0.075, 0.0, -0.015]), quat_xyzw_from_matrix(random_rot())
     r_link, p_link = random_rot(), RNG.normal(size=3)
     com_pos, com_q = inertial_pose_from_link(p_link, r_link, local_pos, local_q)
     p2, r2 = link_pose_from_inertial(com_pos, com_q, local_pos, local_q)
@@ -56,7 +75,7 @@ def test_link_pose_and_twist_from_inertial_frame():
 
 def test_contact_wrench_cop_and_zmp():
     # Two point forces on a sole at (1, 2, 0), yawed 90 deg: CoP is the force-weighted mean.
-    r = rot_from_quat_xyzw([0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)])
+    r = matrix_from_quat_xyzw([0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)])
     origin = np.array([1.0, 2.0, 0.0])
     pts = np.array([[1.05, 2.0, 0.0], [0.95, 2.02, 0.0]])
     forces = np.array([[0.0, 0.0, 30.0], [0.0, 0.0, 10.0]])

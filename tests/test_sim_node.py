@@ -16,6 +16,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from archie_interfaces import topics  # noqa: E402
+from archie_interfaces.stamps import from_time_msg, split_ns  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -33,7 +34,7 @@ STREAM, CLOCK, LATCHED = (topics.JOINT_STATES.publisher_qos(), topics.CLOCK.publ
 
 
 def ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
+    return from_time_msg(stamp)
 
 
 class Commander:
@@ -70,7 +71,7 @@ class Commander:
 
     def command(self, t_ns: int, names=None, position=None) -> JointState:
         msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = split_ns(t_ns)
         msg.name = list(names or NAMES)
         msg.position = list(self.q if position is None else position)
         msg.velocity = [0.0] * len(msg.name)

@@ -1,4 +1,4 @@
-"""The closed-loop walk (issue 5): simulator, gait, torque node and recorder as separate
+"""The closed-loop walk: simulator, gait, torque node and recorder as separate
 processes over DDS on localhost, run by the main command `archie_walk`.
 
 Stated bounds (README, "The walk"):

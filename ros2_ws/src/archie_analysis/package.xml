@@ -9,6 +9,7 @@
 
   <exec_depend>archie_bags</exec_depend>
   <exec_depend>archie_description</exec_depend>
+  <exec_depend>archie_dynamics</exec_depend>
   <exec_depend>archie_interfaces</exec_depend>
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

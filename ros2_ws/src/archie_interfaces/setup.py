@@ -15,7 +15,8 @@ setup(
     zip_safe=False,
     maintainer="Archie developers",
     maintainer_email="archie-dev@example.com",
-    description="The contract between the Archie nodes: topics (name, type, QoS, frame, rate), vocabularies, stamps, message codecs and node plumbing.",
+    description=("The contract between the Archie nodes: topics (name, type, QoS, frame, rate), vocabularies, stamps, "
+                 "message codecs and node plumbing."),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -21,7 +21,8 @@ def main(argv=None) -> None:
     p.add_argument("--margin-bound", type=float, default=DEFAULT_MARGIN_BOUND_M,
                    help=f"ZMP margin bound in m for the 'share above bound' figure (default {DEFAULT_MARGIN_BOUND_M})")
     p.add_argument("--contact-force", type=float, default=None,
-                   help="normal force (N) above which a foot supports (default 1 %% of the robot's weight; a foot flat on the ground supports anyway)")
+                   help="normal force (N) above which a foot supports (default 1 %% of the robot's weight; "
+                        "a foot flat on the ground supports anyway)")
     p.add_argument("--allow-missing", action="store_true", help="analyse what is there if topics are missing")
     p.add_argument("--no-csv", action="store_true", help="skip the CSV export")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")

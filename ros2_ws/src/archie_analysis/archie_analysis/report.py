@@ -46,9 +46,11 @@ def write_report(s: dict, path: Path) -> None:
           f"| missed commands | {_f(s['missed_commands'], '{}')} |", ""]
     z = s.get("zmp_margin", {})
     if z:
-        L += ["## ZMP margin per source", "", "| ZMP | worst (m) | median (m) | share > bound | samples |", "|---|---|---|---|---|"]
+        L += ["## ZMP margin per source", "", "| ZMP | worst (m) | median (m) | share > bound | samples |",
+              "|---|---|---|---|---|"]
         for src, v in z.items():
-            L.append(f"| {src} | {_f(v['worst_m'])} | {_f(v['median_m'])} | {_f(v['share_above_bound'], '{:.3f}')} | {v['samples']} |")
+            L.append(f"| {src} | {_f(v['worst_m'])} | {_f(v['median_m'])} | "
+                     f"{_f(v['share_above_bound'], '{:.3f}')} | {v['samples']} |")
         L.append("")
     L += ["## Per joint", "", "| joint | peak applied (N m) | ff-applied RMS / max (N m) | Pinocchio-applied RMS / max (N m) | "
           "tracking RMS / max (rad) |", "|---|---|---|---|---|"]

@@ -13,6 +13,8 @@ import sys
 from datetime import datetime, timezone
 from pathlib import Path
 
+from archie_interfaces.stamps import split_ns
+
 from .reader import BagError, cli_errors, open_bag
 
 
@@ -53,8 +55,9 @@ def bag_summary(path) -> dict:
 
 
 def _fmt_time(ns: int) -> str:
-    dt = datetime.fromtimestamp(ns // 1_000_000_000, tz=timezone.utc)
-    return f"{dt:%b %d %Y %H:%M:%S}.{ns % 1_000_000_000:09d} ({ns // 1_000_000_000}.{ns % 1_000_000_000:09d})"
+    sec, nanosec = split_ns(ns)
+    dt = datetime.fromtimestamp(sec, tz=timezone.utc)
+    return f"{dt:%b %d %Y %H:%M:%S}.{nanosec:09d} ({sec}.{nanosec:09d})"
 
 
 def _fmt_size(n: int) -> str:

@@ -14,6 +14,7 @@ from datetime import datetime
 from pathlib import Path
 
 from archie_interfaces.parameters import Param
+from archie_interfaces.stamps import split_ns
 from archie_interfaces.topics import SUITE_TOPICS, message_class, parse_topic_spec, topic_qos
 
 from .recording import Recorder
@@ -31,7 +32,7 @@ SPEC = (
 def _qos_time(duration):
     from rosbags.interfaces import QosTime
     ns = int(duration.nanoseconds)
-    return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+    return QosTime(*split_ns(ns))
 
 
 def offered_profiles(node, topic: str):

@@ -12,8 +12,9 @@ import struct
 from dataclasses import dataclass
 from typing import Iterable, Iterator
 
-from archie_interfaces.qos import TopicQos
 from archie_interfaces import topics
+from archie_interfaces.qos import TopicQos
+from archie_interfaces.stamps import ns_of
 from archie_interfaces.topics import topic_qos
 
 
@@ -85,7 +86,7 @@ def leading_stamp_ns(cdr: bytes) -> int | None:
     sec, nsec = struct.unpack_from(fmt, cdr, 4)
     if nsec >= 1_000_000_000:
         return None
-    return sec * 1_000_000_000 + nsec
+    return ns_of(sec, nsec)
 
 
 def header_timed(messages: Iterable[tuple[str, int, bytes]], stamped_topics: set[str]) -> list[tuple[str, int, bytes]]:
@@ -114,11 +115,11 @@ def schedule(messages: Iterable[tuple[str, int, bytes]], start_ns: int, options:
             continue
         if not started:
             started = True
-            for lt, (lt_t, ld) in pending_latched.items():
+            for lt, (_, ld) in pending_latched.items():
                 yield PlayItem(0.0, p0, lt, ld)
         yield PlayItem((t - p0) * 1e-9 / options.rate, t, topic, data)
     if not started:
-        for lt, (lt_t, ld) in pending_latched.items():
+        for lt, (_, ld) in pending_latched.items():
             yield PlayItem(0.0, p0, lt, ld)
 
 

@@ -13,6 +13,7 @@ import threading
 import time
 
 from archie_interfaces import topics
+from archie_interfaces.stamps import to_time_msg
 from archie_interfaces.parameters import Param
 from archie_interfaces.topics import message_class
 
@@ -91,8 +92,7 @@ def _make_node():
                 f"{', ' + topics.CLOCK.name + ' from bag time' if self.clock_pub else ''}")
 
         def _publish_clock(self, ns: int):
-            from builtin_interfaces.msg import Time
-            self.clock_pub.publish(self._ClockMsg(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+            self.clock_pub.publish(self._ClockMsg(clock=to_time_msg(ns)))
 
         def _sleep_until(self, wall_target: float, t0_wall: float, start_ns: int, next_ns: int | None):
             """Sleep until wall_target, publishing /clock from the playback time meanwhile."""

@@ -66,7 +66,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="follow an Archie walk live")
     ap.add_argument("--ready", type=Path, required=True, help="file written once the nodes are discovered")
     ap.add_argument("--out", type=Path, required=True, help="JSON written on SIGINT")
-    ap.add_argument("--wait", nargs="*", default=[], help="TOPIC=N: wait for N subscribers of TOPIC; pub:TOPIC=N: for N publishers")
+    ap.add_argument("--wait", nargs="*", default=[],
+                    help="TOPIC=N: wait for N subscribers of TOPIC; pub:TOPIC=N: for N publishers")
     ap.add_argument("--timeout", type=float, default=60.0)
     a, ros_args = ap.parse_known_args(argv)
     wait = {t: int(n) for t, n in (w.rsplit("=", 1) for w in a.wait)}

@@ -84,11 +84,13 @@ def format_summary_md(s: dict) -> str:
         return "n/a" if x is None else fmt.format(x)
     lines = ["# Archie walk", "",
              f"- result: **{'success' if s.get('success') else 'FAILED'}**",
-             f"- distance walked: {f(s['distance_walked_m'])} m (required {f(s.get('min_distance_m'))} m, planned {f(s.get('planned_distance_m'))} m)",
+             f"- distance walked: {f(s['distance_walked_m'])} m (required {f(s.get('min_distance_m'))} m, "
+             f"planned {f(s.get('planned_distance_m'))} m)",
              f"- fell: {s['fell']}" + (f" ({s['fall_message']})" if s.get("fall_message") else ""),
              f"- worst ZMP margin (measured CoP to support polygon edge): {f(s['worst_zmp_margin_m'])} m; "
              f"share of the walk above {f(s['zmp_margin_bound_m'])} m: {f(s['share_margin_above_bound'], '{:.1%}')}",
-             f"- real-time factor: {f(s['real_time_factor'], '{:.2f}')} (sim {f(s['duration_s'], '{:.2f}')} s in wall {f(s['wall_time_s'], '{:.2f}')} s)",
+             f"- real-time factor: {f(s['real_time_factor'], '{:.2f}')} (sim {f(s['duration_s'], '{:.2f}')} s "
+             f"in wall {f(s['wall_time_s'], '{:.2f}')} s)",
              _commands_line(s), _bag_line(s), *_cpu_line(s), "",
              "| joint | peak applied torque [N m] | tracking RMS [rad] | feedforward vs applied RMS [N m] |",
              "|---|---|---|---|"]
@@ -96,7 +98,8 @@ def format_summary_md(s: dict) -> str:
     track = (s.get("tracking") or {}).get("rms_rad", {})
     ffa = (s.get("feedforward_vs_applied") or {}).get("rms_nm", {})
     for name in peak:
-        lines.append(f"| {name} | {f(peak.get(name), '{:.2f}')} | {f(track.get(name), '{:.4f}')} | {f(ffa.get(name), '{:.3f}')} |")
+        lines.append(f"| {name} | {f(peak.get(name), '{:.2f}')} | {f(track.get(name), '{:.4f}')} | "
+                     f"{f(ffa.get(name), '{:.3f}')} |")
     if s.get("analysis_dir"):
         lines += ["", f"Figures and the full report: {s['analysis_dir']}/report.md"]
     return "\n".join(lines) + "\n"

@@ -4,6 +4,10 @@ Admissible when (a) the normal force is positive on every loaded foot, (b) the Z
 the support polygon (convex hull of the soles in contact, in the ground plane), (c) every
 loaded foot's tangential force satisfies |f_t| <= mu f_n (friction cone of coefficient mu).
 zmp_margin_m is the signed distance of the ZMP to the polygon boundary: positive inside.
+
+The support-polygon geometry of the suite (the analysis uses it too; ROS-free). NaN rule of
+every margin here: a point with a NaN coordinate has no margin, NaN (as does a polygon of
+fewer than 3 vertices); a point with an infinite coordinate is infinitely outside, -inf.
 """
 from __future__ import annotations
 
@@ -37,7 +41,10 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
 
 
 def signed_distance_to_polygon(point: np.ndarray, hull: np.ndarray) -> float:
-    """Signed distance (m) of a 2-D point to a counter-clockwise convex polygon, + inside."""
+    """Signed distance (m) of a 2-D point to a counter-clockwise convex polygon (convex_hull), + inside."""
+    point = np.asarray(point, dtype=float)
+    if np.any(np.isnan(point)) or len(hull) < 3:
+        return float("nan")
     if not np.all(np.isfinite(point)):
         return float("-inf")
     a, b = hull, np.roll(hull, -1, axis=0)
@@ -58,7 +65,7 @@ def rectangle_margin(point_in_sole: np.ndarray, length_m: float, width_m: float)
     outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
     inside = np.minimum(np.max(q, axis=1), 0.0)
     margin = -(outside + inside)
-    return np.where(np.all(np.isfinite(point_in_sole[:, :2]), axis=1), margin, -np.inf)
+    return np.where(np.any(np.isnan(point_in_sole[:, :2]), axis=1), np.nan, margin)
 
 
 def friction_ratio(wrench_in_sole: np.ndarray) -> np.ndarray:
@@ -70,8 +77,8 @@ def friction_ratio(wrench_in_sole: np.ndarray) -> np.ndarray:
 
 def rectangle_margin_one(x: float, y: float, length_m: float, width_m: float) -> float:
     """rectangle_margin for one point (plain floats: cheaper than numpy for one sample)."""
-    if not (math.isfinite(x) and math.isfinite(y)):
-        return -math.inf
+    if math.isnan(x) or math.isnan(y):
+        return math.nan
     qx, qy = abs(x) - length_m / 2, abs(y) - width_m / 2
     ox, oy = max(qx, 0.0), max(qy, 0.0)
     return -(math.sqrt(ox * ox + oy * oy) + min(max(qx, qy), 0.0))

@@ -27,28 +27,12 @@ from .newton_euler import cross
 EPS_FORCE_N = 1e-9
 
 
-def shift_moment(wrench: np.ndarray, new_origin_in_old_m: np.ndarray) -> np.ndarray:
-    """Same wrench about a new origin (same axes): n' = n - r x f."""
-    out = np.array(wrench, dtype=float, copy=True)
-    out[..., 3:] = wrench[..., 3:] - cross(new_origin_in_old_m, wrench[..., :3])
-    return out
-
-
 def wrench_to_parent(wrench_in_child: np.ndarray, rot_child_in_parent: np.ndarray,
                      origin_child_in_parent_m: np.ndarray) -> np.ndarray:
     """Wrench at the child origin (child axes) -> at the parent origin (parent axes)."""
     f = np.einsum("...ij,...j->...i", rot_child_in_parent, wrench_in_child[..., :3])
     n = np.einsum("...ij,...j->...i", rot_child_in_parent, wrench_in_child[..., 3:])
     return np.concatenate([f, n + cross(origin_child_in_parent_m, f)], axis=-1)
-
-
-def wrench_to_child(wrench_in_parent: np.ndarray, rot_child_in_parent: np.ndarray,
-                    origin_child_in_parent_m: np.ndarray) -> np.ndarray:
-    """Inverse of wrench_to_parent."""
-    shifted = shift_moment(wrench_in_parent, origin_child_in_parent_m)
-    rt = np.swapaxes(rot_child_in_parent, -1, -2)
-    return np.concatenate([np.einsum("...ij,...j->...i", rt, shifted[..., :3]),
-                           np.einsum("...ij,...j->...i", rt, shifted[..., 3:])], axis=-1)
 
 
 def zmp_on_ground(wrench: np.ndarray) -> np.ndarray:

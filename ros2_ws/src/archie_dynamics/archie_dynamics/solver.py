@@ -35,7 +35,9 @@ class DynamicsResult:
     rooting the chain; root_share (N,) the root foot's share of the load; cop_in_sole_m (N,2,3)
     each foot's centre of pressure in its sole frame (NaN if unloaded); root_sole_in_world
     (N,4,4) (identity without pelvis poses); other_sole_in_root (N,4,4); zmp_margin_m,
-    min_normal_force_n, friction_ratio, admissible (N,).
+    min_normal_force_n, friction_ratio, admissible (N,). zmp_margin_m is -inf where the ZMP is
+    undefined (no normal force: the geometry's margin is NaN there), so the sample is inadmissible
+    and the worst margin of a batch shows it.
     """
 
     tau_nm: np.ndarray
@@ -198,6 +200,8 @@ class InverseDynamics:
             margin = adm.signed_distance_to_polygon(out["zmp"][0, :2], adm.convex_hull(corners.reshape(-1, 2)))
         else:
             margin = adm.rectangle_margin_one(zmp_root[0], zmp_root[1], length, width)
+        if math.isnan(margin):
+            margin = -math.inf
         other_loaded = double and share < 1.0
         root_loaded = not double or share > 0.0
         fn_root, fn_other = w_root[2], w_other[2]
@@ -228,6 +232,7 @@ class InverseDynamics:
             corners = adm.sole_corners(np.stack([np.eye(3), out["other"][k, :3, :3]]),
                                        np.stack([np.zeros(3), out["other"][k, :3, 3]]), length, width)
             margin[k] = adm.signed_distance_to_polygon(out["zmp"][k, :2], adm.convex_hull(corners.reshape(-1, 2)))
+        margin[np.isnan(margin)] = -np.inf
         fn_root, fn_other = wrench[rows, root_i, 2], wrench[rows, 1 - root_i, 2]
         fr_root = adm.friction_ratio(wrench[rows, root_i])
         fr_other = adm.friction_ratio(wrench[rows, 1 - root_i])

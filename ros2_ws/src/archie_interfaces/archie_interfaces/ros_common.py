@@ -19,6 +19,8 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
+from .stamps import from_time_msg
+
 
 def lean_publisher(node, msg_type, topic: str, qos):
     """create_publisher without the default QoS-event handlers (see MatchWatch)."""
@@ -125,16 +127,6 @@ def _finite(out: np.ndarray, names: Sequence[str], field: str) -> np.ndarray:
 
 
 stamp_to_ns = from_time_msg  # the name gait_node and torque_node import (archie_interfaces.stamps)
-
-
-def stamp_to_ns(stamp) -> int:
-    """builtin_interfaces/Time -> integer nanoseconds."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def ns_to_stamp(ns: int):
-    from builtin_interfaces.msg import Time
-    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 
 def _raise_keyboard_interrupt(*_):

@@ -21,10 +21,3 @@ def sole_frame(leg: str) -> str:
     if leg not in LEGS:
         raise ValueError(f"unknown leg {leg!r}; expected one of {LEGS}")
     return f"{leg}_sole"
-
-
-def stance_leg(phase: str) -> str | None:
-    """'left' / 'right' for a single-support phase, None in double support."""
-    if phase not in PHASES:
-        raise ValueError(f"unknown phase {phase!r}; expected one of {PHASES}")
-    return None if phase == DOUBLE_SUPPORT else phase.split("_")[0]

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from archie_description.frames import matrix_from_quat_xyzw
 from archie_description.model import LEGS, ArchieModel
 from archie_description.urdf import urdf_string
 
@@ -26,12 +27,6 @@ from .sim_config import SimConfig
 from .sim_contacts import ankle_sensor_to_sole, contact_wrench_in_frame, cop_in_sole_m, zmp_in_world_m
 from .sim_frames import inertial_pose_from_link, link_pose_from_inertial, link_twist_from_inertial, tilt_rad
 from .sim_servo import per_joint, servo_torque_nm
-
-
-def _rot(quat_xyzw) -> np.ndarray:
-    """Rotation matrix of a pybullet quaternion (pybullet's C routine; sim_frames.rot_from_quat_xyzw
-    computes the same in numpy)."""
-    return np.array(pb.getMatrixFromQuaternion(quat_xyzw)).reshape(3, 3)
 
 
 @dataclass(frozen=True)
@@ -151,7 +146,6 @@ class SimCore:
         self.fallen = False
         self.fall_reason = ""
         self._push = None
-        self.torque_log = None  # set to a list to record the torque of every physics step (benchmark)
         self._read_joints()
 
     def close(self) -> None:
@@ -188,8 +182,6 @@ class SimCore:
                 pb.applyExternalForce(robot, -1, self._push[0], self._push[1], pb.WORLD_FRAME, physicsClientId=c)
             pb.stepSimulation(physicsClientId=c)
             tau_sum += tau
-            if self.torque_log is not None:
-                self.torque_log.append(tau)
             self._read_joints()
         self.tau_mean = tau_sum / self.substeps
         self.tick += 1
@@ -213,12 +205,12 @@ class SimCore:
         sole_pos, sole_rot, contact, ankle, cop = {}, {}, {}, {}, {}
         for k, leg in enumerate(LEGS):
             sole_st, foot_st = ls[2 * k], ls[2 * k + 1]
-            p_sole, r_sole = np.array(sole_st[4]), _rot(sole_st[5])
+            p_sole, r_sole = np.array(sole_st[4]), matrix_from_quat_xyzw(sole_st[5])
             sole_pos[leg], sole_rot[leg] = p_sole, r_sole
             pts = pb.getContactPoints(self.robot, self.plane, self.foot_link[leg], -1, physicsClientId=c)
             contact[leg] = contact_wrench_in_frame(pts, p_sole, r_sole)
             ankle[leg] = ankle_sensor_to_sole(np.array(self._ankle_reaction[leg]), np.array(foot_st[4]),
-                                              _rot(foot_st[5]), p_sole, r_sole)
+                                              matrix_from_quat_xyzw(foot_st[5]), p_sole, r_sole)
             cop[leg] = cop_in_sole_m(contact[leg], cfg.min_normal_force_n)
         zmp = zmp_in_world_m([contact[leg] for leg in LEGS], [(sole_pos[leg], sole_rot[leg]) for leg in LEGS],
                              cfg.min_normal_force_n)

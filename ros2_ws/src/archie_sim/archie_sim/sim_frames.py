@@ -1,4 +1,4 @@
-"""Frame helpers for the simulator (numpy only).
+"""Frame helpers for the simulator (rotations: archie_description.frames).
 
 Quaternions are (x, y, z, w) as pybullet and ROS use them. Poses are (position_m, R 3x3).
 pybullet reports a body's base at its *inertial* (CoM) frame; `link_pose_from_inertial` and
@@ -7,6 +7,8 @@ pybullet reports a body's base at its *inertial* (CoM) frame; `link_pose_from_in
 from __future__ import annotations
 
 import numpy as np
+
+from archie_description.frames import matrix_from_quat_xyzw, quat_xyzw_from_matrix
 
 
 def cross3(a, b) -> np.ndarray:
@@ -22,55 +24,25 @@ def sum_cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()])
 
 
-def rot_from_quat_xyzw(q) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = (float(c) for c in q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def quat_xyzw_from_rot(r: np.ndarray) -> np.ndarray:
-    """Unit quaternion (x, y, z, w) of a rotation matrix, w >= 0 (Shepperd's method)."""
-    r = np.asarray(r, dtype=float)
-    t = np.trace(r)
-    if t > 0:
-        s = 2.0 * np.sqrt(1.0 + t)
-        q = np.array([(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s])
-    else:
-        i = int(np.argmax(np.diag(r)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k])
-        q = np.zeros(4)
-        q[i] = 0.25 * s
-        q[j] = (r[j, i] + r[i, j]) / s
-        q[k] = (r[k, i] + r[i, k]) / s
-        q[3] = (r[k, j] - r[j, k]) / s
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
-
-
 def link_pose_from_inertial(com_pos_m, com_quat_xyzw, local_inertial_pos_m, local_inertial_quat_xyzw):
     """URDF link frame (position, R) from the inertial frame pose and the link's inertial offset.
 
     T_world_com = T_world_link * T_link_com  =>  T_world_link = T_world_com * inv(T_link_com).
     """
-    r_world_com = rot_from_quat_xyzw(com_quat_xyzw)
+    r_world_com = matrix_from_quat_xyzw(com_quat_xyzw)
     if tuple(local_inertial_quat_xyzw) == (0.0, 0.0, 0.0, 1.0):
         r_world_link = r_world_com
     else:
-        r_world_link = r_world_com @ rot_from_quat_xyzw(local_inertial_quat_xyzw).T
+        r_world_link = r_world_com @ matrix_from_quat_xyzw(local_inertial_quat_xyzw).T
     p_world_link = np.asarray(com_pos_m, dtype=float) - r_world_link @ np.asarray(local_inertial_pos_m, dtype=float)
     return p_world_link, r_world_link
 
 
 def inertial_pose_from_link(link_pos_m, r_world_link, local_inertial_pos_m, local_inertial_quat_xyzw):
     """Inertial frame (position, quaternion xyzw) from the URDF link frame pose."""
-    r_link_com = rot_from_quat_xyzw(local_inertial_quat_xyzw)
+    r_link_com = matrix_from_quat_xyzw(local_inertial_quat_xyzw)
     p = np.asarray(link_pos_m, dtype=float) + r_world_link @ np.asarray(local_inertial_pos_m, dtype=float)
-    return p, quat_xyzw_from_rot(r_world_link @ r_link_com)
+    return p, quat_xyzw_from_matrix(r_world_link @ r_link_com)
 
 
 def link_twist_from_inertial(com_lin_vel_m_s, ang_vel_rad_s, com_pos_m, link_pos_m):

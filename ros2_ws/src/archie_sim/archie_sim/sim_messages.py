@@ -14,18 +14,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
+from archie_description.frames import quat_xyzw_from_matrix
 from archie_interfaces import topics
+from archie_interfaces.stamps import to_time_msg
 from archie_interfaces.vocabulary import LEGS, PELVIS_FRAME, WORLD_FRAME, sole_frame
-
-from .sim_frames import quat_xyzw_from_rot
-
-
-def stamp(time_ns: int) -> Time:
-    return Time(sec=int(time_ns // 1_000_000_000), nanosec=int(time_ns % 1_000_000_000))
 
 
 def clock_msg(time_ns: int) -> Clock:
-    return Clock(clock=stamp(time_ns))
+    return Clock(clock=to_time_msg(time_ns))
 
 
 class MeasurementMessages:
@@ -74,7 +70,7 @@ def _odometry_values(m) -> list[float]:
     """Pelvis position (world, m), orientation (x, y, z, w), linear (m/s) and angular (rad/s)
     velocity expressed in the pelvis frame: the float fields of nav_msgs/Odometry in order."""
     r = m.pelvis_rot_in_world
-    return np.concatenate([m.pelvis_pos_in_world_m, quat_xyzw_from_rot(r), r.T @ m.pelvis_lin_vel_in_world_m_s,
+    return np.concatenate([m.pelvis_pos_in_world_m, quat_xyzw_from_matrix(r), r.T @ m.pelvis_lin_vel_in_world_m_s,
                            r.T @ m.pelvis_ang_vel_in_world_rad_s]).tolist()
 
 

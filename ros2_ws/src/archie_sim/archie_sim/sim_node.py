@@ -31,7 +31,8 @@ from archie_description.model import LEGS, load_model
 from archie_interfaces import topics
 from archie_interfaces.parameters import Param, declare
 from archie_interfaces.ros_common import (MatchWatch, end_spin, publisher_for, reorder_joints,
-                                          spin_node, stamp_to_ns, subscription_for)
+                                          spin_node, subscription_for)
+from archie_interfaces.stamps import from_time_msg, to_time_msg
 
 from . import sim_messages as msgs
 from .sim_config import CORE_SPEC, TIME_MODES, SimConfig
@@ -196,7 +197,7 @@ class SimNode(Node):
     def on_command(self, msg: JointState) -> None:
         if self.finished:
             return
-        t_ns = stamp_to_ns(msg.header.stamp)
+        t_ns = from_time_msg(msg.header.stamp)
         try:
             cmd = self._parse(msg)
         except ValueError as exc:
@@ -294,7 +295,7 @@ class SimNode(Node):
             values[f"pelvis_start_{axis}_m"], values[f"pelvis_{axis}_m"] = repr(a), repr(b)
         if level == 0 and self.missed:
             level = 1
-        self.pub_status.publish(msgs.status_msg(msgs.stamp(self.core.time_ns), level, message, values))
+        self.pub_status.publish(msgs.status_msg(to_time_msg(self.core.time_ns), level, message, values))
 
     def _finish(self, code: int, message: str) -> None:
         """Final /sim/status, wait until subscribers acknowledged, then end the process with
