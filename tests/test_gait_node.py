@@ -39,7 +39,7 @@ class Harness:
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import String
-        from archie_interfaces.ros_common import stamp_to_ns
+        from archie_interfaces.stamps import from_time_msg as stamp_to_ns
         self.rclpy = rclpy
         self.ctx = rclpy.context.Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)

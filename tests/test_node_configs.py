@@ -3,12 +3,16 @@
 file a user edits and the node's own defaults cannot drift apart."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
-from archie_interfaces.parameters import defaults, node_configs, to_yaml
+from archie_interfaces.parameters import defaults, to_yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+from generate_node_configs import node_configs  # noqa: E402
 
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 

@@ -11,7 +11,3 @@ def test_round_trip(ns):
     msg = to_time_msg(ns)
     assert (msg.sec, msg.nanosec) == (sec, nanosec) and from_time_msg(msg) == ns
 
-
-def test_ros_common_keeps_the_name_the_nodes_import():
-    from archie_interfaces.ros_common import stamp_to_ns
-    assert stamp_to_ns is from_time_msg

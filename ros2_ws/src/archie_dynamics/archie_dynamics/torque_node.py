@@ -2,8 +2,9 @@
 
 Subscribes /gait/reference (archie_msgs/GaitReference: one tick of the plan, decoded and
 checked by archie_interfaces.gait_reference) and publishes, with the reference's stamp:
-/archie/joint_command (JointState: reference position, velocity; effort = inverse-dynamics torque, model joint order), /dynamics/{left,right}_foot_wrench
-(sole frames), /dynamics/zmp (world) and /dynamics/admissibility (DiagnosticArray).
+/archie/joint_command (JointState: reference position, velocity; effort = inverse-dynamics
+torque, model joint order), /dynamics/{left,right}_foot_wrench (sole frames), /dynamics/zmp
+(world) and /dynamics/admissibility (DiagnosticArray).
 A reference without accelerations (empty array) gets them by backward difference of the
 velocities of the previous tick (zero for the first tick). Bad input is logged and dropped.
 A reference for a tick already answered is a retry (the gait re-sends a tick when the lockstep
@@ -20,8 +21,8 @@ from archie_interfaces import cdr_template as cdr
 from archie_interfaces import topics
 from archie_interfaces.gait_reference import GaitReferenceCodec
 from archie_interfaces.parameters import declare
-from archie_interfaces.ros_common import (MatchWatch, publisher_for, spin_node, stamp_to_ns,
-                                          subscription_for)
+from archie_interfaces.ros_common import MatchWatch, publisher_for, spin_node, subscription_for
+from archie_interfaces.stamps import from_time_msg, to_time_msg
 from rclpy.node import Node
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -66,7 +67,7 @@ class TorqueNode(Node):
         try:
             ref = self.codec.decode(msg)
         except ValueError as exc:
-            self.get_logger().error(f"dropping reference stamped {stamp_to_ns(msg.header.stamp)} ns: {exc}")
+            self.get_logger().error(f"dropping reference stamped {from_time_msg(msg.header.stamp)} ns: {exc}")
             return
         if ref.stamp_ns in self.sent_commands:
             self.get_logger().info(f"reference stamped {ref.stamp_ns} ns again (lockstep retry): re-sending its command")
@@ -97,8 +98,7 @@ class TorqueNode(Node):
         for i, leg in enumerate(("left", "right")):
             self.pub_wrench[leg].publish(self.cdr[leg].encode(stamp_ns, res.foot_wrench[0, i].tolist()))
         self.pub_zmp.publish(self.cdr["zmp"].encode(stamp_ns, res.zmp_m[0].tolist()))
-        header = Header()
-        header.stamp.sec, header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        header = Header(stamp=to_time_msg(stamp_ns))
         self.pub_diag.publish(cdr.serialize(self._diagnostics(header, ref.phase, res)))
 
     def _diagnostics(self, header: Header, phase: str, res) -> DiagnosticArray:

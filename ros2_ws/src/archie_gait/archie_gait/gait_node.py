@@ -107,7 +107,8 @@ def _make_node():
 
     from archie_description.model import load_model
     from archie_interfaces.parameters import declare
-    from archie_interfaces.ros_common import MatchWatch, publisher_for, stamp_to_ns, subscription_for
+    from archie_interfaces.ros_common import MatchWatch, publisher_for, subscription_for
+    from archie_interfaces.stamps import from_time_msg
 
     from .leg_kinematics import IKError
     from .planner import plan_walk
@@ -174,7 +175,7 @@ def _make_node():
             return self._matched
 
         def _on_clock(self, msg):
-            now_ns = stamp_to_ns(msg.clock)
+            now_ns = from_time_msg(msg.clock)
             if not self._subscribers_matched():  # nothing sent: the simulator's re-published /clock asks again
                 if not self._waiting_logged:
                     self._waiting_logged = True

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from archie_description.frames import pose_to_matrix
 
 from .vocabulary import PHASES, WORLD_FRAME
 
@@ -77,25 +78,6 @@ class DecodedReference:
     pelvis_acc: np.ndarray       # (6,)
     com: np.ndarray
     zmp: np.ndarray
-
-
-def pose_to_matrix(pose) -> np.ndarray:
-    """geometry_msgs/Pose -> 4x4; ValueError on non-finite values or a non-unit quaternion."""
-    p, o = pose.position, pose.orientation
-    v = np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w], dtype=float)
-    if not np.all(np.isfinite(v)):
-        raise ValueError("pelvis pose has non-finite values")
-    quat = v[3:]
-    norm = np.linalg.norm(quat)
-    if abs(norm - 1.0) > 1e-3:
-        raise ValueError(f"pelvis orientation quaternion is not unit (norm {norm:.6g})")
-    x, y, z, w = quat / norm
-    t = np.eye(4)
-    t[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
-    t[:3, 3] = v[:3]
-    return t
 
 
 def _finite(what: str, values) -> np.ndarray:

@@ -19,7 +19,6 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-from .stamps import from_time_msg
 
 
 def lean_publisher(node, msg_type, topic: str, qos):
@@ -126,7 +125,6 @@ def _finite(out: np.ndarray, names: Sequence[str], field: str) -> np.ndarray:
     return out
 
 
-stamp_to_ns = from_time_msg  # the name gait_node and torque_node import (archie_interfaces.stamps)
 
 
 def _raise_keyboard_interrupt(*_):

@@ -28,7 +28,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from archie_description.model import LEGS, load_model
-from archie_interfaces import topics
+from archie_interfaces import cdr_template, topics
 from archie_interfaces.parameters import Param, declare
 from archie_interfaces.ros_common import (MatchWatch, end_spin, publisher_for, reorder_joints,
                                           spin_node, subscription_for)
@@ -295,7 +295,7 @@ class SimNode(Node):
             values[f"pelvis_start_{axis}_m"], values[f"pelvis_{axis}_m"] = repr(a), repr(b)
         if level == 0 and self.missed:
             level = 1
-        self.pub_status.publish(msgs.status_msg(to_time_msg(self.core.time_ns), level, message, values))
+        self.pub_status.publish(cdr_template.serialize(msgs.status_msg(to_time_msg(self.core.time_ns), level, message, values)))
 
     def _finish(self, code: int, message: str) -> None:
         """Final /sim/status, wait until subscribers acknowledged, then end the process with
