@@ -27,6 +27,9 @@ from archie_description.model import load_model
 from archie_sim import sim_core
 from archie_sim.sim_config import SimConfig
 from archie_sim.sim_core import SimCore
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # the shared test fixtures
 from fixtures.sim_statics import standing_statics
 
 
