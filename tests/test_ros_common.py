@@ -11,11 +11,12 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
-from archie_interfaces.ros_common import declare_from_spec, reorder_joints
+from archie_interfaces.parameters import Param, declare
+from archie_interfaces.ros_common import reorder_joints
 from ros_helpers import ros_env
 
-SPEC = [("gain", 1.5, "a float"), ("count", 3, "an int"), ("name", "x", "a string"),
-        ("flag", False, "a bool"), ("lengths", [0.3, 0.3], "floats")]
+SPEC = [Param("gain", 1.5, "a float"), Param("count", 3, "an int"), Param("name", "x", "a string"),
+        Param("flag", False, "a bool"), Param("lengths", [0.3, 0.3], "floats")]
 
 
 @pytest.fixture
@@ -30,7 +31,7 @@ def node():
 
 
 def test_values_are_typed_like_the_defaults_and_read_once(node):
-    v = declare_from_spec(node, SPEC)
+    v = declare(node, SPEC)
     assert v == {"gain": 2.0, "count": 3, "name": "x", "flag": False, "lengths": [1.0, 2.0, 3.0]}
     assert isinstance(v["gain"], float)
     result = node.set_parameters([Parameter("gain", value=5.0)])[0]
@@ -44,7 +45,7 @@ def test_wrong_type_is_refused_naming_the_parameter():
     n = rclpy.create_node("ros_common_bad", context=ctx, parameter_overrides=[Parameter("count", value="many")])
     try:
         with pytest.raises(ValueError, match="parameter count: expected an integer"):
-            declare_from_spec(n, SPEC)
+            declare(n, SPEC)
     finally:
         n.destroy_node()
         rclpy.shutdown(context=ctx)

@@ -45,12 +45,6 @@ def odometry_pose(table: Table):
     return pos, quat
 
 
-def pose_stamped(table: Table):
-    pos = vector(table, [f"pose.position.{a}" for a in "xyz"])
-    quat = vector(table, [f"pose.orientation.{a}" for a in "xyzw"])
-    return pos, quat
-
-
 def match_stamps(ref_ns: np.ndarray, stamps_ns: np.ndarray, tol_ns: int) -> np.ndarray:
     """For each ref stamp, index of the nearest stamp within tol_ns (sorted stamps), else -1."""
     if len(stamps_ns) == 0:

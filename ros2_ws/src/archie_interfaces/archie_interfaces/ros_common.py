@@ -1,6 +1,5 @@
 """Small rclpy helpers shared by all Archie nodes (the only module here importing rclpy).
 
-- `declare_from_spec`: declare parameters (archie_interfaces.parameters.declare: the spec's types and rules).
 - `reorder_joints`: validate a (names, values) pair against the model joint order.
 - `spin_node`, `make_executor`, `end_spin`: init, spin (rclpy's EventsExecutor where
   available), clean shutdown on SIGINT/SIGTERM or when the node calls `end_spin`.
@@ -90,13 +89,6 @@ class MatchWatch:
                 self.node.get_logger().warning(
                     f"{topic}: {found} peer endpoint(s) discovered, {matched} matched: incompatible QoS or "
                     f"message type (docs/interfaces.md gives each topic's QoS)")
-
-
-def declare_from_spec(node, spec: Iterable[Any]) -> dict[str, Any]:
-    """Declare a node's parameters: `archie_interfaces.parameters.declare` (Param entries;
-    plain (name, default, description) tuples are taken as Params without rules)."""
-    from .parameters import Param, declare
-    return declare(node, [p if isinstance(p, Param) else Param(*p) for p in spec])
 
 
 def reorder_joints(names: Sequence[str], values: Sequence[float], expected: Sequence[str],
