@@ -20,6 +20,8 @@ recorder_node:
       - /sim/pelvis_odometry
       - /sim/status
       - /robot_description
+      - /sim/push
+      - /sim/applied_push
     # bag directory to create (must not exist); empty = ./archie_bag_<date>_<time>
     output_dir: ''
     # storage plugin [one of mcap, sqlite3]

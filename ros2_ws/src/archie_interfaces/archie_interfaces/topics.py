@@ -93,6 +93,14 @@ SIM_STATUS = Topic("/sim/status", "diagnostic_msgs/msg/DiagnosticArray", STREAM,
                    (RECORDER, MONITOR), "fall detection, missed and dropped commands, real-time factor")
 ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String", LATCHED, "", "once (transient local)", SIM,
                           (RECORDER, "any late joiner"), "the URDF the simulator built", reader_depth=None)
+SIM_PUSH = Topic("/sim/push", "geometry_msgs/msg/WrenchStamped", STREAM, "world axes; frame_id = the link pushed",
+                 "on request", "any client", (SIM, RECORDER),
+                 "push request: force (N, world axes) at the origin of the link named by frame_id, for sim_node's "
+                 "push_duration_s from the next tick; torque must be zero")
+SIM_APPLIED_PUSH = Topic("/sim/applied_push", "geometry_msgs/msg/WrenchStamped", STREAM,
+                         "world axes; frame_id = the link pushed", "per push start and end", SIM, (RECORDER,),
+                         "applied pushes (scheduled or requested), stamped at the physics step they start or end: "
+                         "force (N) and its moment about the link origin (N m), zero at the end")
 JOINT_COMMAND = Topic("/archie/joint_command", "sensor_msgs/msg/JointState", STREAM, "", TICK, TORQUE, (SIM, RECORDER),
                       "position, velocity = reference; effort = feedforward torque (N m); stamp = its tick",
                       "command")
@@ -121,7 +129,7 @@ ALL: tuple[Topic, ...] = (
     GAIT_REFERENCE, GAIT_WALK_STATE,
     JOINT_COMMAND, *DYNAMICS_FOOT_WRENCH.values(), DYNAMICS_ZMP, DYNAMICS_ADMISSIBILITY,
     CLOCK, JOINT_STATES, *SIM_FOOT_WRENCH.values(), *SIM_ANKLE_WRENCH.values(), SIM_ZMP, SIM_PELVIS_ODOMETRY,
-    SIM_STATUS, ROBOT_DESCRIPTION)
+    SIM_STATUS, ROBOT_DESCRIPTION, SIM_PUSH, SIM_APPLIED_PUSH)
 SERVICES: tuple[Service, ...] = (GAIT_START,)
 BY_NAME: dict[str, Topic] = {t.name: t for t in ALL}
 

@@ -44,6 +44,15 @@ class SimConfig:
     fall_max_tilt_rad: float = 0.6
     min_normal_force_n: float = 1.0
     solver_iterations: int = 50
+    # terrain, pushes, model mismatch (sim_world); the defaults are the nominal world
+    slope_pitch_rad: float = 0.0
+    slope_roll_rad: float = 0.0
+    terrain_boxes: str = ""
+    push_schedule: str = ""
+    model_file: str = ""
+    mass_scale: float = 1.0
+    body_mass_scale: str = ""
+    com_offset_m: str = ""
 
     @property
     def substeps(self) -> int:
@@ -75,6 +84,12 @@ class SimConfig:
         except ValueError as exc:
             return [str(exc)]
         errs = []
+        from .sim_world import parse_boxes, parse_push_schedule
+        for check in (lambda: parse_boxes(self.terrain_boxes), lambda: parse_push_schedule(self.push_schedule)):
+            try:
+                check()
+            except ValueError as exc:
+                errs.append(str(exc))
         if self.control_rate_hz > self.physics_rate_hz:
             errs.append(f"parameter control_rate_hz={self.control_rate_hz}: must be <= physics_rate_hz "
                         f"({self.physics_rate_hz})")
@@ -136,6 +151,21 @@ def _core_spec() -> tuple[Param, ...]:
               bounds=(0.0, 1000.0), exclusive=(True, True)),
         Param("solver_iterations", d.solver_iterations, "pybullet constraint solver iterations per step",
               bounds=(1, 1000)),
+        Param("slope_pitch_rad", d.slope_pitch_rad, "ground slope about y (rad); positive: the ground rises along +x",
+              bounds=(-0.5, 0.5)),
+        Param("slope_roll_rad", d.slope_roll_rad, "ground slope about x (rad); positive: the ground rises along +y",
+              bounds=(-0.5, 0.5)),
+        Param("terrain_boxes", d.terrain_boxes, "boxes on the ground, YAML list of {x, y, size: [sx, sy], height} (m); "
+                                                "'' = none"),
+        Param("push_schedule", d.push_schedule, "scheduled pushes, YAML list of {t: s, link: name, force: [N x3, world], "
+                                                "point: [m x3, link frame], duration: s}; '' = none"),
+        Param("model_file", d.model_file, "simulate the robot of this parameter file instead of the nominal one "
+                                          "(the controller keeps the nominal model); '' = nominal"),
+        Param("mass_scale", d.mass_scale, "simulated masses and inertias times this (model mismatch)",
+              bounds=(0.0, 10.0), exclusive=(True, False)),
+        Param("body_mass_scale", d.body_mass_scale, "per-body mass scale, YAML mapping body -> factor; '' = none"),
+        Param("com_offset_m", d.com_offset_m, "per-body CoM offset, YAML mapping body -> [dx, dy, dz] (m, body frame); "
+                                              "'' = none"),
     ]
     return tuple(spec)
 

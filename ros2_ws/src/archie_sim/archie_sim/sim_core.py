@@ -20,13 +20,14 @@ import numpy as np
 import pybullet as pb
 
 from archie_description.frames import matrix_from_quat_xyzw
-from archie_description.model import LEGS, ArchieModel
+from archie_description.model import LEGS, ArchieModel, load_model
 from archie_description.urdf import urdf_string
 
 from .sim_config import SimConfig
 from .sim_contacts import ankle_sensor_to_sole, contact_wrench_in_frame, cop_in_sole_m, zmp_in_world_m
 from .sim_frames import inertial_pose_from_link, link_pose_from_inertial, link_twist_from_inertial, tilt_rad
 from .sim_servo import per_joint, servo_torque_nm
+from .sim_world import Push, Terrain, check_sim_inertias, mismatched_model, parse_boxes, parse_push_schedule, slope_quat_xyzw
 
 
 @dataclass(frozen=True)
@@ -62,9 +63,19 @@ class SimCore:
     """The simulated robot. Not thread-safe; one instance owns one pybullet client."""
 
     def __init__(self, model: ArchieModel, config: SimConfig | None = None):
-        self.model = model
         self.config = (config or SimConfig()).validated()
         cfg = self.config
+        # model mismatch (sim_world): the simulated robot may differ from the controller's `model`
+        self.nominal_model = model
+        if cfg.model_file:
+            model = load_model(cfg.model_file)
+            if model.joint_names != self.nominal_model.joint_names:
+                raise ValueError(f"parameter model_file={cfg.model_file}: joints differ from the nominal model's")
+        model = mismatched_model(model, float(cfg.mass_scale), cfg.body_mass_scale, cfg.com_offset_m)
+        check_sim_inertias(model)
+        self.model = model
+        self.terrain = Terrain(float(cfg.slope_pitch_rad), float(cfg.slope_roll_rad), parse_boxes(cfg.terrain_boxes))
+        self.h_ns = cfg.control_dt_ns // cfg.substeps
         self.joint_names = model.joint_names
         self.n = len(self.joint_names)
         self.control_dt_ns = cfg.control_dt_ns
@@ -91,7 +102,17 @@ class SimCore:
                                      deterministicOverlappingPairs=1,
                                      jointFeedbackMode=pb.JOINT_FEEDBACK_IN_JOINT_FRAME, physicsClientId=c)
         plane_shape = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
-        self.plane = pb.createMultiBody(0, plane_shape, physicsClientId=c)
+        if self.terrain.slope_pitch_rad or self.terrain.slope_roll_rad:
+            quat = slope_quat_xyzw(self.terrain.slope_pitch_rad, self.terrain.slope_roll_rad)
+            self.plane = pb.createMultiBody(0, plane_shape, baseOrientation=quat, physicsClientId=c)
+        else:
+            self.plane = pb.createMultiBody(0, plane_shape, physicsClientId=c)
+        self.ground = [self.plane]
+        for b in self.terrain.boxes:
+            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[b.size_x / 2, b.size_y / 2, b.height / 2],
+                                            physicsClientId=c)
+            z = self.terrain.box_base_m(b) + b.height / 2
+            self.ground.append(pb.createMultiBody(0, shape, basePosition=[b.x, b.y, z], physicsClientId=c))
         with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as f:
             f.write(self.urdf_text)
             path = f.name
@@ -111,13 +132,16 @@ class SimCore:
         self.jidx = [by_joint[n] for n in self.joint_names]
         self.sole_link = {leg: by_link[f"{leg}_sole"] for leg in LEGS}
         self.foot_link = {leg: by_link[f"{leg}_foot"] for leg in LEGS}
+        self.link_index = {pb.getBodyInfo(self.robot, physicsClientId=c)[0].decode(): -1, **by_link}
+        self.schedule = parse_push_schedule(cfg.push_schedule, self.link_index)
         ankle_roll = {leg: self.joint_names.index(f"{leg}_ankle_roll") for leg in LEGS}
         self.ankle_roll_pos = ankle_roll  # position within self.jidx
         base = pb.getDynamicsInfo(self.robot, -1, physicsClientId=c)
         self.base_local_inertial_pos = np.array(base[3])
         self.base_local_inertial_quat = np.array(base[4])
         # Friction: Bullet multiplies the two coefficients; ground = mu, feet = 1 -> mu.
-        pb.changeDynamics(self.plane, -1, lateralFriction=float(cfg.lateral_friction), physicsClientId=c)
+        for ground in self.ground:
+            pb.changeDynamics(ground, -1, lateralFriction=float(cfg.lateral_friction), physicsClientId=c)
         for link in [-1] + list(range(pb.getNumJoints(self.robot, physicsClientId=c))):
             pb.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                               lateralFriction=1.0, physicsClientId=c)
@@ -132,6 +156,8 @@ class SimCore:
         q = self.q_nominal if q_rad is None else np.asarray(q_rad, dtype=float)
         pos = np.array([0.0, 0.0, self.model.nominal_pelvis_height_m]) if pelvis_pos_in_world_m is None \
             else np.asarray(pelvis_pos_in_world_m, dtype=float)
+        if pelvis_pos_in_world_m is None and not self.terrain.flat:
+            pos[2] += self.start_lift_m()
         com_pos, com_quat = inertial_pose_from_link(pos, np.eye(3), self.base_local_inertial_pos,
                                                     self.base_local_inertial_quat)
         pb.resetBasePositionAndOrientation(self.robot, com_pos.tolist(), com_quat.tolist(), physicsClientId=c)
@@ -146,7 +172,17 @@ class SimCore:
         self.fallen = False
         self.fall_reason = ""
         self._push = None
+        self.pushes = list(self.schedule)   # scheduled, then added with add_push
+        self._active: set[int] = set()
+        self.push_events: list[tuple[int, Push, bool]] = []  # (t_ns, push, started) of the last tick
         self._read_joints()
+
+    def start_lift_m(self) -> float:
+        """Highest terrain point under the nominal soles' corners: the robot starts standing on it."""
+        hl, hw = self.model.sole_length_m / 2, self.model.sole_width_m / 2
+        return max(self.terrain.ground_height_m(p[0] + dx, p[1] + dy)
+                   for p in self.model.nominal_sole_positions_in_world_m().values()
+                   for dx in (-hl, hl) for dy in (-hw, hw))
 
     def close(self) -> None:
         if self.client is not None and pb.isConnected(self.client):
@@ -174,17 +210,46 @@ class SimCore:
         """Advance one control tick: `substeps` physics steps, the servo law before each."""
         c, robot, jidx = self.client, self.robot, self.jidx
         tau_sum = np.zeros(self.n)
+        self.push_events = []
         for s in range(self.substeps):
             tau = servo_torque_nm(self.q_ref + self.qd_ref * (s * self.h_s), self.qd_ref, self.tau_ff,
                                   self.q, self.qd, self.kp, self.kd, self.tau_max)
             pb.setJointMotorControlArray(robot, jidx, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=c)
             if self._push is not None:
                 pb.applyExternalForce(robot, -1, self._push[0], self._push[1], pb.WORLD_FRAME, physicsClientId=c)
+            if self.pushes:
+                self._apply_pushes(self.tick * self.control_dt_ns + s * self.h_ns)
             pb.stepSimulation(physicsClientId=c)
             tau_sum += tau
             self._read_joints()
         self.tau_mean = tau_sum / self.substeps
         self.tick += 1
+
+    def add_push(self, push: Push) -> None:
+        """A push (sim_world.Push) applied from push.start_ns on (a past start: from the next step)."""
+        if push.link not in self.link_index:
+            raise ValueError(f"push on unknown link {push.link!r}")
+        self.pushes.append(push)
+
+    def _link_pose(self, link: str):
+        idx = self.link_index[link]
+        if idx == -1:
+            pos, rot, _, _ = self.pelvis_state()
+            return pos, rot
+        st = pb.getLinkState(self.robot, idx, computeForwardKinematics=1, physicsClientId=self.client)
+        return np.array(st[4]), matrix_from_quat_xyzw(st[5])
+
+    def _apply_pushes(self, t_ns: int) -> None:
+        for i, p in enumerate(self.pushes):
+            on = p.active(t_ns)
+            if on != (i in self._active):
+                (self._active.add if on else self._active.discard)(i)
+                self.push_events.append((t_ns, p, on))
+            if on:
+                pos, rot = self._link_pose(p.link)
+                point = (pos + rot @ np.array(p.point_m)).tolist()
+                pb.applyExternalForce(self.robot, self.link_index[p.link], list(p.force_n), point, pb.WORLD_FRAME,
+                                      physicsClientId=self.client)
 
     # --- measuring ---------------------------------------------------------------------------
     def pelvis_state(self):
@@ -207,7 +272,11 @@ class SimCore:
             sole_st, foot_st = ls[2 * k], ls[2 * k + 1]
             p_sole, r_sole = np.array(sole_st[4]), matrix_from_quat_xyzw(sole_st[5])
             sole_pos[leg], sole_rot[leg] = p_sole, r_sole
-            pts = pb.getContactPoints(self.robot, self.plane, self.foot_link[leg], -1, physicsClientId=c)
+            if len(self.ground) == 1:
+                pts = pb.getContactPoints(self.robot, self.plane, self.foot_link[leg], -1, physicsClientId=c)
+            else:
+                pts = [pt for g in self.ground
+                       for pt in pb.getContactPoints(self.robot, g, self.foot_link[leg], -1, physicsClientId=c)]
             contact[leg] = contact_wrench_in_frame(pts, p_sole, r_sole)
             ankle[leg] = ankle_sensor_to_sole(np.array(self._ankle_reaction[leg]), np.array(foot_st[4]),
                                               matrix_from_quat_xyzw(foot_st[5]), p_sole, r_sole)
@@ -216,9 +285,10 @@ class SimCore:
                              cfg.min_normal_force_n)
         pos, rot, v, w = self.pelvis_state()
         tilt = tilt_rad(rot)
+        height = pos[2] if self.terrain.flat else pos[2] - self.terrain.ground_height_m(pos[0], pos[1])
         if not self.fallen:
-            if pos[2] < cfg.fall_min_pelvis_height_m:
-                self.fallen, self.fall_reason = True, (f"pelvis height {pos[2]:.3f} m below "
+            if height < cfg.fall_min_pelvis_height_m:
+                self.fallen, self.fall_reason = True, (f"pelvis height {height:.3f} m below "
                                                       f"fall_min_pelvis_height_m {cfg.fall_min_pelvis_height_m} m")
             elif tilt > cfg.fall_max_tilt_rad:
                 self.fallen, self.fall_reason = True, (f"pelvis tilt {tilt:.3f} rad above "

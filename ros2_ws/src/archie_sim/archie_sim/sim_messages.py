@@ -91,3 +91,21 @@ def _fmt(v) -> str:
     if isinstance(v, float):
         return "nan" if math.isnan(v) else f"{v:.6g}"
     return str(v)
+
+
+def applied_push_msg(t_ns: int, push, started: bool):
+    """/sim/applied_push: the push's force (world axes) and its moment about the link origin
+    (point_m taken in world axes: exact for the default point, the origin); zeros at its end."""
+    from geometry_msgs.msg import WrenchStamped
+
+    from archie_interfaces.stamps import to_time_msg
+    msg = WrenchStamped()
+    msg.header.stamp = to_time_msg(t_ns)
+    msg.header.frame_id = push.link
+    if started:
+        f, r = push.force_n, push.point_m
+        msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = f
+        msg.wrench.torque.x = r[1] * f[2] - r[2] * f[1]
+        msg.wrench.torque.y = r[2] * f[0] - r[0] * f[2]
+        msg.wrench.torque.z = r[0] * f[1] - r[1] * f[0]
+    return msg

@@ -63,6 +63,7 @@ SPEC = CORE_SPEC + (
     Param("start_subscribers", 0, "before tick 0 also wait (up to start_wait_s) until every measurement topic has "
                                   "this many matched subscribers (1 = a recorder: no tick missing from its bag)",
           bounds=(0, 100)),
+    Param("push_duration_s", 0.1, f"duration (sim s) of a push requested on {topics.SIM_PUSH.name}", bounds=(1e-3, 1e3)),
     Param("realtime_max_catchup_ticks", 10, "realtime: at most this many overdue ticks run back to back",
           bounds=(1, 10000)),
 )
@@ -99,6 +100,9 @@ class SimNode(Node):
         self.out = msgs.MeasurementMessages(self.model.joint_names)
         self.pub_urdf.publish(String(data=self.core.urdf_text))
         self.sub_cmd = subscription_for(self, topics.JOINT_COMMAND, self.on_command)
+        # pushes (sim_world): requests in, applied pushes out (scheduled ones come from push_schedule)
+        self.sub_push = subscription_for(self, topics.SIM_PUSH, self.on_push)
+        self.pub_applied_push = publisher_for(self, topics.SIM_APPLIED_PUSH)
         self.match_watch = MatchWatch(self, [self.sub_cmd, self.pub_clock, self.pub_js, *self.pub_wrench.values(),
                                              self.pub_zmp, self.pub_odom, self.pub_status])
 
@@ -230,8 +234,28 @@ class SimNode(Node):
             self._advance()
 
     # --- stepping ------------------------------------------------------------------------------
+    def on_push(self, msg) -> None:
+        from .sim_world import Push
+        link = msg.header.frame_id
+        f, t = msg.wrench.force, msg.wrench.torque
+        if link not in self.core.link_index or (t.x, t.y, t.z) != (0.0, 0.0, 0.0) or \
+                not all(math.isfinite(v) for v in (f.x, f.y, f.z)):
+            self.get_logger().warning(f"{topics.SIM_PUSH.name} dropped: frame_id must name a link "
+                                      f"({', '.join(self.core.link_index)}), force finite, torque zero")
+            return
+        push = Push(link, (f.x, f.y, f.z), (0.0, 0.0, 0.0), self.core.time_ns, int(round(self.p["push_duration_s"] * 1e9)))
+        self.core.add_push(push)
+        self.get_logger().info(f"push on {link}: {push.force_n} N from {push.start_ns * 1e-9:.3f} s "
+                               f"for {push.duration_ns * 1e-9:.3f} s")
+
+    def _publish_push_events(self) -> None:
+        for t_ns, push, started in self.core.push_events:
+            self.pub_applied_push.publish(msgs.applied_push_msg(t_ns, push, started))
+
     def _advance(self) -> None:
         self.core.step_tick()
+        if self.core.push_events:
+            self._publish_push_events()
         m = self.core.measure()
         now = time.monotonic()
         self.t_progress = now

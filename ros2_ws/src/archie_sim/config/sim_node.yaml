@@ -39,6 +39,22 @@ sim_node:
     min_normal_force_n: 1.0
     # pybullet constraint solver iterations per step [in [1, 1000]]
     solver_iterations: 50
+    # ground slope about y (rad); positive: the ground rises along +x [in [-0.5, 0.5]]
+    slope_pitch_rad: 0.0
+    # ground slope about x (rad); positive: the ground rises along +y [in [-0.5, 0.5]]
+    slope_roll_rad: 0.0
+    # boxes on the ground, YAML list of {x, y, size: [sx, sy], height} (m); '' = none
+    terrain_boxes: ''
+    # scheduled pushes, YAML list of {t: s, link: name, force: [N x3, world], point: [m x3, link frame], duration: s}; '' = none
+    push_schedule: ''
+    # simulate the robot of this parameter file instead of the nominal one (the controller keeps the nominal model); '' = nominal
+    model_file: ''
+    # simulated masses and inertias times this (model mismatch) [in (0, 10]]
+    mass_scale: 1.0
+    # per-body mass scale, YAML mapping body -> factor; '' = none
+    body_mass_scale: ''
+    # per-body CoM offset, YAML mapping body -> [dx, dy, dz] (m, body frame); '' = none
+    com_offset_m: ''
     # lockstep (advance a tick when its command arrived) or realtime (wall-clock paced) [one of lockstep, realtime]
     time_mode: lockstep
     # end the run after this much sim time (s); 0 = run until SIGINT [in [0, 1e+06]]
@@ -59,5 +75,7 @@ sim_node:
     start_grace_s: 0.5
     # before tick 0 also wait (up to start_wait_s) until every measurement topic has this many matched subscribers (1 = a recorder: no tick missing from its bag) [in [0, 100]]
     start_subscribers: 0
+    # duration (sim s) of a push requested on /sim/push [in [0.001, 1000]]
+    push_duration_s: 0.1
     # realtime: at most this many overdue ticks run back to back [in [1, 10000]]
     realtime_max_catchup_ticks: 10
