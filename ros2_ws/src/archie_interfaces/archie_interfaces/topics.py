@@ -72,6 +72,7 @@ def _per_leg(name: str, msgtype: str, publisher: str, subscribers, description: 
 
 
 GAIT, TORQUE, SIM, RECORDER, MONITOR = "gait_node", "torque_node", "sim_node", "recorder_node", "walk monitor"
+STATE_PUBLISHER, FOXGLOVE = "archie_state_publisher", "archie_foxglove_bridge"
 
 # -- the simulator (hardware stand-in) --------------------------------------------------------
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", STREAM, "", TICK, SIM, ("every node under use_sim_time", RECORDER),
@@ -122,6 +123,15 @@ DYNAMICS_ADMISSIBILITY = Topic("/dynamics/admissibility", "diagnostic_msgs/msg/D
                                TORQUE, (RECORDER,), "zmp_margin_m, min_normal_force_n, friction_ratio, phase, root, "
                                "admissible", "command")
 
+# -- the robot state publisher (archie_viz) ----------------------------------------------------
+TF = Topic("/tf", "tf2_msgs/msg/TFMessage", STREAM, f"{WORLD_FRAME} -> pelvis -> every moving link", TICK,
+           STATE_PUBLISHER, (RECORDER, FOXGLOVE), "world -> pelvis (ground truth, /sim/pelvis_odometry) and parent -> "
+           "child of every revolute joint (/joint_states), stamped with the measurement; every tick or at "
+           "publish_rate_hz")
+TF_STATIC = Topic("/tf_static", "tf2_msgs/msg/TFMessage", LATCHED, "fixed joints", "once (transient local)",
+                  STATE_PUBLISHER, (RECORDER, FOXGLOVE), "parent -> child of every fixed joint of the URDF "
+                  "(pelvis -> trunk, foot -> sole)", reader_depth=None)
+
 GAIT_START = Service("/gait/start", "std_srvs/srv/Trigger", GAIT, "starts the walk unless autostart")
 
 # Every topic, in the order of docs/interfaces.md.
@@ -129,7 +139,7 @@ ALL: tuple[Topic, ...] = (
     GAIT_REFERENCE, GAIT_WALK_STATE,
     JOINT_COMMAND, *DYNAMICS_FOOT_WRENCH.values(), DYNAMICS_ZMP, DYNAMICS_ADMISSIBILITY,
     CLOCK, JOINT_STATES, *SIM_FOOT_WRENCH.values(), *SIM_ANKLE_WRENCH.values(), SIM_ZMP, SIM_PELVIS_ODOMETRY,
-    SIM_STATUS, ROBOT_DESCRIPTION, SIM_PUSH, SIM_APPLIED_PUSH)
+    SIM_STATUS, ROBOT_DESCRIPTION, SIM_PUSH, SIM_APPLIED_PUSH, TF, TF_STATIC)
 SERVICES: tuple[Service, ...] = (GAIT_START,)
 BY_NAME: dict[str, Topic] = {t.name: t for t in ALL}
 

@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>archie_viz</name>
+  <version>0.1.0</version>
+  <description>Seeing the robot: robot state publisher (/tf, /tf_static), Foxglove bridge, run video, archie_topic.</description>
+  <maintainer email="archie-dev@example.com">Archie developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>archie_bags</exec_depend>
+  <exec_depend>archie_description</exec_depend>
+  <exec_depend>archie_interfaces</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <!-- the foxglove-sdk PyPI package (module foxglove): pip install foxglove-sdk -->
+  <exec_depend>foxglove</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
