@@ -5,6 +5,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from archie_interfaces.parameters import Param
+from archie_interfaces.plausibility import DEFAULT_ACCELERATION_RAD_S2, DEFAULT_POSITION_MARGIN_RAD
 from archie_interfaces.parameters import validate as validate_spec
 
 from .chain import STANCES
@@ -17,6 +18,15 @@ SPEC = (
                                          "(results do not depend on it beyond rounding)", choices=STANCES),
     Param("buffer_size", 20, "references (distinct stamps) kept while waiting for their missing parts; "
                              "the oldest is dropped with a warning beyond it", bounds=(1, 1000)),
+    Param("joint_position_margin_rad", DEFAULT_POSITION_MARGIN_RAD,
+          "a reference position outside the model's joint limits widened by this much is dropped (rad)",
+          bounds=(0.0, 1.0)),
+    Param("max_joint_acceleration_rad_s2", DEFAULT_ACCELERATION_RAD_S2,
+          "a reference acceleration beyond this is dropped (rad/s^2; the model gives none); velocities are "
+          "bounded by the model's velocity limit", bounds=(1.0, 1e6)),
+    Param("max_stamp_offset_s", 1.0, "a reference stamped further than this from the node's clock is dropped "
+                                     "(s; 0 = no check; checked under use_sim_time only, from the first clock message on)",
+          bounds=(0.0, 1e6)),
 )
 
 
@@ -25,9 +35,12 @@ class TorqueNodeConfig:
     friction_coefficient: float
     double_support_root: str
     buffer_size: int
+    joint_position_margin_rad: float
+    max_joint_acceleration_rad_s2: float
+    max_stamp_offset_s: float
 
 
 def validate(values: Mapping[str, Any]) -> TorqueNodeConfig:
     """Check the parameter values (SPEC's rules); ValueError names the offending parameter."""
     v = validate_spec(SPEC, values)
-    return TorqueNodeConfig(v["friction_coefficient"], v["double_support_root"], v["buffer_size"])
+    return TorqueNodeConfig(**{k: v[k] for k in TorqueNodeConfig.__dataclass_fields__})

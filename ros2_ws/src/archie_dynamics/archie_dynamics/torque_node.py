@@ -6,7 +6,11 @@ checked by archie_interfaces.gait_reference) and publishes, with the reference's
 torque, model joint order), /dynamics/{left,right}_foot_wrench (sole frames), /dynamics/zmp
 (world) and /dynamics/admissibility (DiagnosticArray).
 A reference without accelerations (empty array) gets them by backward difference of the
-velocities of the previous tick (zero for the first tick). Bad input is logged and dropped.
+velocities of the previous tick (zero for the first tick). Bad input (non-finite, outside the
+model's joint limits plus a margin, beyond the velocity/acceleration limits, stamped far from
+the node's clock: archie_interfaces.plausibility) is dropped and logged, at most one line per
+field per second; a tick whose inverse dynamics is not finite is dropped likewise: nothing
+non-finite is published.
 A reference for a tick already answered is a retry (the gait re-sends a tick when the lockstep
 simulator re-publishes its clock): the command sent for it is published again, unchanged.
 """
@@ -21,7 +25,8 @@ from archie_interfaces import cdr_template as cdr
 from archie_interfaces import topics
 from archie_interfaces.gait_reference import GaitReferenceCodec
 from archie_interfaces.parameters import declare
-from archie_interfaces.ros_common import MatchWatch, publisher_for, spin_node, subscription_for
+from archie_interfaces.plausibility import InputError, JointBounds, reject_key
+from archie_interfaces.ros_common import MatchWatch, RateLimitedLog, publisher_for, spin_node, subscription_for
 from archie_interfaces.stamps import from_time_msg, to_time_msg
 from rclpy.node import Node
 
@@ -48,6 +53,10 @@ class TorqueNode(Node):
         self.joint_names = list(self.model.joint_names)
         self.dyn = InverseDynamics(self.model, self.cfg.friction_coefficient, self.cfg.double_support_root)
         self.codec = GaitReferenceCodec(self.joint_names)
+        self.bounds = JointBounds.from_model(self.model, self.cfg.joint_position_margin_rad,
+                                             acceleration_rad_s2=self.cfg.max_joint_acceleration_rad_s2)
+        self.reject = RateLimitedLog(self.get_logger().warning)
+        self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
         self.prev_velocity: tuple[int, np.ndarray] | None = None
         self.sent_commands: OrderedDict[int, bytes] = OrderedDict()  # stamp -> serialized command, last buffer_size
         self.cdr = _output_templates(self.joint_names)
@@ -65,9 +74,13 @@ class TorqueNode(Node):
     # -- input ---------------------------------------------------------------------------
     def on_reference(self, msg) -> None:
         try:
-            ref = self.codec.decode(msg)
+            # stamps are sim time: checked against the node's clock under use_sim_time only
+            now_ns = self.get_clock().now().nanoseconds if self.use_sim_time else 0
+            ref = self.codec.decode(msg, bounds=self.bounds, now_ns=now_ns,
+                                    max_stamp_offset_s=self.cfg.max_stamp_offset_s)
         except ValueError as exc:
-            self.get_logger().error(f"dropping reference stamped {from_time_msg(msg.header.stamp)} ns: {exc}")
+            self.reject(reject_key(exc), f"dropping {topics.GAIT_REFERENCE.name} stamped {from_time_msg(msg.header.stamp)} ns: "
+                               f"{exc}")
             return
         if ref.stamp_ns in self.sent_commands:
             self.get_logger().info(f"reference stamped {ref.stamp_ns} ns again (lockstep retry): re-sending its command")
@@ -83,11 +96,22 @@ class TorqueNode(Node):
                 qdd = (qd - self.prev_velocity[1]) / ((stamp_ns - self.prev_velocity[0]) * 1e-9)
             else:
                 qdd = np.zeros_like(qd)
+            try:
+                self.bounds.acceleration(qdd, "acceleration (from the velocities)")
+            except InputError as exc:
+                self.reject(exc.field, f"dropping {topics.GAIT_REFERENCE.name} stamped {stamp_ns} ns: {exc}")
+                return
         self.prev_velocity = (stamp_ns, qd)
         try:
             res = self.dyn.sample(q, qd, qdd, ref.phase, ref.pelvis_in_world)
         except Exception as exc:  # keep running whatever the reference holds
-            self.get_logger().error(f"inverse dynamics failed for tick {stamp_ns} ns: {exc}")
+            self.reject("inverse dynamics", f"inverse dynamics failed for tick {stamp_ns} ns: {exc}")
+            return
+        bad = [name for name, v in (("effort", res.tau_nm[0]), ("foot wrench", res.foot_wrench[0]),
+                                    ("zmp", res.zmp_m[0])) if not np.isfinite(v).all()]
+        if bad:  # never publish a non-finite command or measurement
+            self.reject("inverse dynamics", f"dropping tick {stamp_ns} ns: inverse dynamics gave non-finite "
+                                            f"{', '.join(bad)}")
             return
         # serialized into templates (archie_interfaces.cdr_template): publish(bytes) skips rclpy's conversion
         cmd = self.cdr["command"].encode(stamp_ns, [*q.tolist(), *qd.tolist(), *res.tau_nm[0].tolist()])

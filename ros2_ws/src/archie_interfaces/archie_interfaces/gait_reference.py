@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 from archie_description.frames import pose_to_matrix
 
+from .plausibility import (MAX_POSITION_M, PELVIS_MAX_ACCELERATION, PELVIS_MAX_VELOCITY, InputError, JointBounds,
+                           check_range, check_stamp)
 from .vocabulary import PHASES, WORLD_FRAME
 
 GAIT_REFERENCE_TYPE = "archie_msgs/msg/GaitReference"
@@ -80,13 +82,6 @@ class DecodedReference:
     zmp: np.ndarray
 
 
-def _finite(what: str, values) -> np.ndarray:
-    arr = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{what} has non-finite values")
-    return arr
-
-
 class GaitReferenceCodec:
     """GaitReference as serialized CDR for `joint_names` (model order), and its decoding."""
 
@@ -115,26 +110,51 @@ class GaitReferenceCodec:
                   *map(float, pelvis_vel), *map(float, pelvis_acc), *map(float, com), *map(float, zmp)]
         return self.templates[phase].encode(stamp_ns, values)
 
-    def decode(self, msg, joint_names=None) -> DecodedReference:
+    def decode(self, msg, joint_names=None, bounds: JointBounds | None = None, now_ns: int = 0,
+               max_stamp_offset_s: float = 0.0) -> DecodedReference:
         """Checked plain values of a received GaitReference (rclpy message), joints reordered
-        into `joint_names` (default: the codec's). ValueError naming what is wrong: unknown
-        phase, joint names or counts, non-finite values, non-unit quaternion, frame."""
+        into `joint_names` (default: the codec's). InputError (a ValueError; `.field` names
+        the field) on: unknown phase, joint names or counts, non-finite values, non-unit
+        quaternion, frame; with `bounds` (plausibility.JointBounds) positions, velocities and
+        accelerations outside the model's limits, pelvis motion and positions beyond the
+        plausibility module's bounds; with `max_stamp_offset_s` > 0 a stamp that far from
+        `now_ns` (the node's clock; unchecked while it is 0)."""
         from .ros_common import reorder_joints
         from .stamps import from_time_msg
         names = self.joint_names if joint_names is None else list(joint_names)
         stamp = from_time_msg(msg.header.stamp)
+        check_stamp("header.stamp", stamp, now_ns, max_stamp_offset_s)
         if msg.header.frame_id not in (WORLD_FRAME, ""):
-            raise ValueError(f"frame_id {msg.header.frame_id!r}, expected {WORLD_FRAME!r}")
+            raise InputError("header.frame_id", f"frame_id {msg.header.frame_id!r}, expected {WORLD_FRAME!r}")
         code = int(msg.support_phase)
         if not 0 <= code < len(PHASES):
-            raise ValueError(f"unknown support_phase {code}; expected 0..{len(PHASES) - 1} ({', '.join(PHASES)})")
-        q = reorder_joints(msg.joint_names, msg.position, names, "position")
-        qd = reorder_joints(msg.joint_names, msg.velocity, names, "velocity")
-        qdd = reorder_joints(msg.joint_names, msg.acceleration, names, "acceleration") if len(msg.acceleration) else None
-        tw, ac = msg.pelvis_twist, msg.pelvis_accel
-        vel = _finite("pelvis twist", [tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z])
-        acc = _finite("pelvis accel", [ac.linear.x, ac.linear.y, ac.linear.z, ac.angular.x, ac.angular.y, ac.angular.z])
-        com = _finite("com", [msg.com.x, msg.com.y, msg.com.z])
-        zmp = np.array([msg.zmp.x, msg.zmp.y, msg.zmp.z], dtype=float)  # NaN allowed: not an input of the dynamics
-        return DecodedReference(stamp, PHASES[code], q, qd, qdd, pose_to_matrix(msg.pelvis_pose), vel, acc, com, zmp)
+            raise InputError("support_phase", f"unknown support_phase {code}; expected 0..{len(PHASES) - 1} "
+                                              f"({', '.join(PHASES)})")
 
+        def joints(field, values):
+            try:
+                return reorder_joints(msg.joint_names, values, names, field)
+            except ValueError as exc:
+                raise InputError("joint_names" if "names" in str(exc) else field, str(exc)) from None
+        q = joints("position", msg.position)
+        qd = joints("velocity", msg.velocity)
+        qdd = joints("acceleration", msg.acceleration) if len(msg.acceleration) else None
+        if bounds is not None:
+            bounds.position(q)
+            bounds.velocity(qd)
+            if qdd is not None:
+                bounds.acceleration(qdd)
+        tw, ac = msg.pelvis_twist, msg.pelvis_accel
+        vel = check_range("pelvis_twist", [tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y,
+                                           tw.angular.z], -PELVIS_MAX_VELOCITY, PELVIS_MAX_VELOCITY)
+        acc = check_range("pelvis_accel", [ac.linear.x, ac.linear.y, ac.linear.z, ac.angular.x, ac.angular.y,
+                                           ac.angular.z], -PELVIS_MAX_ACCELERATION, PELVIS_MAX_ACCELERATION)
+        com = check_range("com", [msg.com.x, msg.com.y, msg.com.z], -MAX_POSITION_M, MAX_POSITION_M)
+        p = msg.pelvis_pose.position
+        check_range("pelvis_pose.position", [p.x, p.y, p.z], -MAX_POSITION_M, MAX_POSITION_M)
+        try:
+            pelvis = pose_to_matrix(msg.pelvis_pose)
+        except ValueError as exc:
+            raise InputError("pelvis_pose.orientation", f"pelvis_pose: {exc}") from None
+        zmp = np.array([msg.zmp.x, msg.zmp.y, msg.zmp.z], dtype=float)  # NaN allowed: not an input of the dynamics
+        return DecodedReference(stamp, PHASES[code], q, qd, qdd, pelvis, vel, acc, com, zmp)

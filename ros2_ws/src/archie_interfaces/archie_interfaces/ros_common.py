@@ -2,7 +2,9 @@
 
 - `reorder_joints`: validate a (names, values) pair against the model joint order.
 - `spin_node`, `make_executor`, `end_spin`: init, spin (rclpy's EventsExecutor where
-  available), clean shutdown on SIGINT/SIGTERM or when the node calls `end_spin`.
+  available), clean shutdown on SIGINT/SIGTERM or when the node calls `end_spin`; `--help`
+  prints the node's parameter table; a bad command line or params file is one line, exit 2.
+- `RateLimitedLog`: at most one log line per field per period, with the count suppressed.
 - `publisher_for`, `subscription_for`: endpoints of a contract topic (archie_interfaces.topics).
 - `lean_publisher`, `lean_subscription`, `MatchWatch`: per-tick endpoints without rclpy's
   default QoS-event handlers (each adds a waitable that every executor wait rebuilds: a large
@@ -12,8 +14,12 @@
 from __future__ import annotations
 
 import math
+import os
+import re
 import signal
 import sys
+import tempfile
+import time
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
@@ -161,18 +167,135 @@ def end_spin(node, code: int) -> None:
         until.set_result(code)
 
 
-def spin_node(factory: Callable[[], Any], args=None) -> int:
+EXIT_BAD_ARGS = 2
+
+
+class RateLimitedLog:
+    """At most one line per `key` (the offending field) every `period_s` (steady time); the
+    next line after a quiet period says how many were suppressed. `log` is a logger method
+    (node.get_logger().warning)."""
+
+    def __init__(self, log: Callable[[str], Any], period_s: float = 1.0):
+        self.log, self.period_s = log, period_s
+        self._last: dict[str, float] = {}
+        self._suppressed: dict[str, int] = {}
+        self.count = 0  # every report, logged or suppressed
+
+    def __call__(self, key: str, text: str) -> bool:
+        """Log `text` for `key` unless one was logged less than period_s ago; True if logged."""
+        self.count += 1
+        now = time.monotonic()
+        last = self._last.get(key)
+        if last is not None and now - last < self.period_s:
+            self._suppressed[key] = self._suppressed.get(key, 0) + 1
+            return False
+        n = self._suppressed.pop(key, 0)
+        self._last[key] = now
+        self.log(text + (f" ({n} more like it suppressed in the last {now - last:.1f} s)" if n else ""))
+        return True
+
+
+def _program(args) -> str:
+    return os.path.basename(str(args[0])) if args else "node"
+
+
+def _spec_of(factory) -> Any:
+    """The parameter spec of the node `factory` makes: the SPEC of its module (None if none)."""
+    module = sys.modules.get(getattr(factory, "__module__", "") or "")
+    return getattr(module, "SPEC", None)
+
+
+def _wants_help(args) -> bool:
+    """-h/--help before any --ros-args (ROS arguments never use them)."""
+    for a in list(args)[1:]:
+        if a == "--ros-args":
+            return False
+        if a in ("-h", "--help"):
+            return True
+    return False
+
+
+def _clean_rcl_message(text: str) -> str:
+    """One line from an rcl error: without the source locations and rclpy's prefix."""
+    text = text.replace("failed to initialize rcl: ", "")
+    text = re.sub(r",? at /[^,]*:\d+", "", text)
+    return " ".join(text.split())
+
+
+def _rclpy_init(args, program: str) -> None:
+    """rclpy.init with rcl's own error lines held back: on a bad command line or params file one
+    line naming the problem and SystemExit(2), no traceback."""
+    import rclpy
+    for i, a in enumerate(args):  # a params file that is not there: say so plainly
+        if a == "--params-file" and i + 1 < len(args) and not os.path.isfile(args[i + 1]):
+            print(f"{program}: error: params file {args[i + 1]}: not found (or not a file)", file=sys.stderr)
+            raise SystemExit(EXIT_BAD_ARGS)
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        error = None
+        try:
+            rclpy.init(args=args)
+        except Exception as exc:  # noqa: BLE001 - RCLError, UnknownROSArgsError, ... : reported as one line
+            error = exc
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        if error is None:
+            held.seek(0)
+            text = held.read()
+            if text:
+                sys.stderr.buffer.write(text)
+                sys.stderr.flush()
+            return
+    if type(error).__name__ == "UnknownROSArgsError":
+        msg = f"unknown ROS argument(s) {error}"
+    else:
+        msg = _clean_rcl_message(str(error))
+    print(f"{program}: error: {msg}", file=sys.stderr)
+    raise SystemExit(EXIT_BAD_ARGS)
+
+
+def print_help(program: str, spec, doc: str | None = None) -> None:
+    """The node's usage and parameter table (parameters.describe)."""
+    from .parameters import describe
+    print(f"usage: {program} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] ...]")
+    if doc:
+        print("\n" + doc.strip().split("\n\n")[0])
+    if spec:
+        print("\nparameters (-p NAME:=VALUE or a params file; unknown names are refused):\n")
+        print(describe(spec), end="")
+    print("\nexit status 2: bad command line, params file or parameter value")
+
+
+def spin_node(factory: Callable[[], Any], args=None, spec=None) -> int:
     """Create the node with `factory`, spin until SIGINT/SIGTERM or until the node ends the
     run with `end_spin(node, code)` (sets its `exit_code`, the process's exit status), shut
     down cleanly.
+
+    `-h`/`--help` prints the parameters of `spec` (default: the SPEC of the factory's module)
+    and returns 0 before anything starts (no rclpy.init). A bad command line or params file
+    (rclpy.init fails) prints one line and returns 2.
 
     A node ends the run with end_spin, not by raising from a callback: the
     EventsExecutor logs an exception raised in a callback and goes on. The node may define
     `on_shutdown()` (called before destroy, e.g. to close a bag).
     """
+    args = list(args if args is not None else sys.argv)
+    program = _program(args)
+    if spec is None:
+        spec = _spec_of(factory)
+    if _wants_help(args):
+        module = sys.modules.get(getattr(factory, "__module__", "") or "")
+        print_help(program, spec, getattr(module, "__doc__", None))
+        return 0
+    try:
+        _rclpy_init(args, program)
+    except SystemExit as exc:
+        return int(exc.code or 0)
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    rclpy.init(args=args if args is not None else sys.argv)
     signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     node = None
     code = 0
@@ -181,7 +304,7 @@ def spin_node(factory: Callable[[], Any], args=None) -> int:
             executor = make_executor()
             node = factory()
         except ValueError as exc:  # a parameter of the wrong type or out of range
-            print(f"refusing to start: {exc}", file=sys.stderr)
+            print(f"{program}: refusing to start: {exc}", file=sys.stderr)
             raise SystemExit(2) from None
         executor.add_node(node)
         from rclpy.task import Future

@@ -27,6 +27,10 @@ def per_joint(joint_names: Sequence[str], by_type: Mapping[str, float]) -> np.nd
 def servo_torque_nm(q_ref_rad: np.ndarray, qd_ref_rad_s: np.ndarray, tau_ff_nm: np.ndarray,
                     q_rad: np.ndarray, qd_rad_s: np.ndarray, kp_nm_per_rad: np.ndarray,
                     kd_nms_per_rad: np.ndarray, tau_max_nm: np.ndarray) -> np.ndarray:
-    """The clamped PD + feedforward torque (N m), all arrays in model joint order."""
-    tau = kp_nm_per_rad * (q_ref_rad - q_rad) + kd_nms_per_rad * (qd_ref_rad_s - qd_rad_s) + tau_ff_nm
-    return np.minimum(np.maximum(tau, -tau_max_nm), tau_max_nm)
+    """The clamped PD + feedforward torque (N m), all arrays in model joint order. NaN-safe: a
+    joint whose torque is not finite (a NaN in its reference or state; inf - inf) gets 0 N m,
+    never a NaN into the physics (the simulator ends such a run: a non-finite state is a fault)."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        tau = kp_nm_per_rad * (q_ref_rad - q_rad) + kd_nms_per_rad * (qd_ref_rad_s - qd_rad_s) + tau_ff_nm
+        tau = np.minimum(np.maximum(tau, -tau_max_nm), tau_max_nm)  # +-inf -> the limit
+    return np.where(np.isnan(tau), 0.0, tau)
