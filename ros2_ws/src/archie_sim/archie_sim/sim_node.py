@@ -10,7 +10,17 @@ time_mode lockstep: publish /clock t_k and the measurements of t_k, wait for the
 stamped t_k (re-publishing /clock every clock_republish_period_s wall), apply it for one tick.
 No command for lockstep_timeout_s wall -> run failed (exit 4).
 time_mode realtime: ticks paced by the wall clock; a command is applied from the next tick on;
-a tick without a new command holds the last one and counts as missed.
+a tick without a new command holds the last one and counts as missed. After the first command,
+command_loss_ticks ticks in a row without one is a lost command stream (warned once per loss);
+after command_timeout_s without one the servos go to the safe hold (docs/sim.md: the last
+commanded position, zero velocity reference, no feedforward: PD with damping) until commands
+come back. Counted in /sim/status (command_stream_losses, safe_hold_ticks, safe_hold).
+Commands are checked (archie_interfaces.plausibility): non-finite values, positions outside the
+joint limits + command_position_margin_rad, velocities beyond the model's velocity limit,
+efforts beyond the servo's effort limit, stamps more than command_max_offset_s from the
+simulator's time: dropped (not clamped), logged at most once per field per second, the last
+good command stays applied. A non-finite simulator state (the physics diverged) ends the run,
+exit 5, nothing non-finite published.
 End: duration_s of sim time (0 = until SIGINT) -> exit 0; fall -> exit 3. A final /sim/status
 (run_finished = true) is published first.
 """
@@ -30,7 +40,8 @@ from std_msgs.msg import String
 from archie_description.model import LEGS, load_model
 from archie_interfaces import cdr_template, topics
 from archie_interfaces.parameters import Param, declare
-from archie_interfaces.ros_common import (MatchWatch, end_spin, publisher_for, reorder_joints,
+from archie_interfaces.plausibility import DEFAULT_POSITION_MARGIN_RAD, InputError, JointBounds, reject_key
+from archie_interfaces.ros_common import (MatchWatch, RateLimitedLog, end_spin, publisher_for, reorder_joints,
                                           spin_node, subscription_for)
 from archie_interfaces.stamps import from_time_msg, to_time_msg
 
@@ -38,7 +49,7 @@ from . import sim_messages as msgs
 from .sim_config import CORE_SPEC, TIME_MODES, SimConfig
 from .sim_core import SimCore
 
-EXIT_OK, EXIT_BAD_PARAMS, EXIT_FELL, EXIT_LOCKSTEP_TIMEOUT = 0, 2, 3, 4
+EXIT_OK, EXIT_BAD_PARAMS, EXIT_FELL, EXIT_LOCKSTEP_TIMEOUT, EXIT_NONFINITE = 0, 2, 3, 4, 5
 
 
 SPEC = CORE_SPEC + (
@@ -66,6 +77,15 @@ SPEC = CORE_SPEC + (
     Param("push_duration_s", 0.1, f"duration (sim s) of a push requested on {topics.SIM_PUSH.name}", bounds=(1e-3, 1e3)),
     Param("realtime_max_catchup_ticks", 10, "realtime: at most this many overdue ticks run back to back",
           bounds=(1, 10000)),
+    Param("command_position_margin_rad", DEFAULT_POSITION_MARGIN_RAD,
+          "a command position outside the model's joint limits widened by this much is dropped (rad)",
+          bounds=(0.0, 1.0)),
+    Param("command_max_offset_s", 1.0, "a command stamped further than this from the simulator's time is dropped (s)",
+          bounds=(0.001, 1e6)),
+    Param("command_loss_ticks", 3, "realtime: this many ticks in a row without a command is a lost command stream "
+                                   "(warned once)", bounds=(1, 1000)),
+    Param("command_timeout_s", 0.1, "realtime: after this long (sim s) without a command the servos hold the last "
+                                    "commanded position with damping (docs/sim.md)", bounds=(0.001, 1e6)),
 )
 
 
@@ -82,6 +102,9 @@ class SimNode(Node):
         self.model = load_model()
         self.core = SimCore(self.model, self.cfg)
         self.names = list(self.model.joint_names)
+        self.bounds = JointBounds.from_model(self.model, self.p["command_position_margin_rad"],
+                                             effort_scale=self.cfg.effort_limit_scale)
+        self.reject = RateLimitedLog(self.get_logger().warning)
         self.lockstep = self.p["time_mode"] == "lockstep"
         self.dt_ns = self.cfg.control_dt_ns
         self.duration_ticks = int(math.ceil(self.p["duration_s"] * 1e9 / self.dt_ns - 1e-9)) if self.p["duration_s"] > 0 else 0
@@ -110,6 +133,11 @@ class SimNode(Node):
         self.dropped = 0         # bad commands (logged)
         self.stale = 0           # lockstep: commands for a past tick
         self.applied = 0
+        self.ticks_without_command = 0  # realtime: since the last new command
+        self.command_seen = False       # realtime: loss detection is armed by the first command
+        self.losses = 0                 # realtime: command streams lost (command_loss_ticks)
+        self.safe_hold = False          # realtime: holding the last position (command_timeout_s)
+        self.safe_hold_ticks = 0
         self.pending: dict[int, tuple] = {}   # lockstep: commands for future ticks
         self.new_command = False
         self.started = False
@@ -193,10 +221,20 @@ class SimNode(Node):
 
     # --- commands ------------------------------------------------------------------------------
     def _parse(self, msg: JointState):
-        q = reorder_joints(msg.name, msg.position, self.names, "position")
-        qd = reorder_joints(msg.name, msg.velocity, self.names, "velocity") if len(msg.velocity) else np.zeros(len(self.names))
-        tau = reorder_joints(msg.name, msg.effort, self.names, "effort") if len(msg.effort) else np.zeros(len(self.names))
+        """(q, qd, tau) in model order, checked against the bounds; InputError naming the field."""
+        def joints(field, values):
+            try:
+                return reorder_joints(msg.name, values, self.names, field)
+            except ValueError as exc:
+                raise InputError("name" if "names" in str(exc) else field, str(exc)) from None
+        q = self.bounds.position(joints("position", msg.position))
+        qd = self.bounds.velocity(joints("velocity", msg.velocity)) if len(msg.velocity) else np.zeros(len(self.names))
+        tau = self.bounds.effort(joints("effort", msg.effort)) if len(msg.effort) else np.zeros(len(self.names))
         return q, qd, tau
+
+    def _drop(self, key: str, t_ns: int, why) -> None:
+        self.dropped += 1
+        self.reject(key, f"{topics.JOINT_COMMAND.name} stamped {t_ns * 1e-9:.3f} s dropped: {why}")
 
     def on_command(self, msg: JointState) -> None:
         if self.finished:
@@ -205,12 +243,18 @@ class SimNode(Node):
         try:
             cmd = self._parse(msg)
         except ValueError as exc:
-            self.dropped += 1
-            self.get_logger().warning(f"{topics.JOINT_COMMAND.name} stamped {t_ns * 1e-9:.3f} s dropped: {exc}")
+            self._drop(reject_key(exc), t_ns, exc)
+            return
+        offset_s = (t_ns - self.core.time_ns) * 1e-9
+        if offset_s > self.p["command_max_offset_s"] or (not self.lockstep and -offset_s > self.p["command_max_offset_s"]):
+            self._drop("header.stamp", t_ns, f"{offset_s:+.3f} s from the simulator's time "
+                                             f"{self.core.time_ns * 1e-9:.3f} s (more than command_max_offset_s "
+                                             f"{self.p['command_max_offset_s']:g} s)")
             return
         if not self.lockstep:
             self.core.set_command(*cmd)
             self.new_command = True
+            self.command_seen = True
             self.applied += 1
             return
         if t_ns < self.core.time_ns or not self.started:
@@ -218,16 +262,12 @@ class SimNode(Node):
             self.get_logger().debug(f"stale command stamped {t_ns} ns (waiting for {self.core.time_ns} ns)")
             return
         if t_ns % self.dt_ns != 0:
-            self.dropped += 1
-            self.get_logger().warning(f"{topics.JOINT_COMMAND.name} stamped {t_ns} ns dropped: not a tick time "
-                                      f"(multiple of {self.dt_ns} ns)")
+            self._drop("header.stamp:tick", t_ns, f"not a tick time (multiple of {self.dt_ns} ns)")
             return
         if len(self.pending) < 1000:
             self.pending[t_ns] = cmd
         else:
-            self.dropped += 1
-            self.get_logger().warning(f"{topics.JOINT_COMMAND.name} stamped {t_ns * 1e-9:.3f} s dropped: 1000 future "
-                                      f"commands already wait for tick {self.core.time_ns * 1e-9:.3f} s")
+            self._drop("pending", t_ns, f"1000 future commands already wait for tick {self.core.time_ns * 1e-9:.3f} s")
         while not self.finished and self.core.time_ns in self.pending:
             self.core.set_command(*self.pending.pop(self.core.time_ns))
             self.applied += 1
@@ -252,6 +292,18 @@ class SimNode(Node):
         for t_ns, push, started in self.core.push_events:
             self.pub_applied_push.publish(msgs.applied_push_msg(t_ns, push, started))
 
+    @staticmethod
+    def _non_finite(m) -> list[str]:
+        """The measurement fields of `m` that hold a non-finite number (the ZMP/CoP aside: NaN
+        without contact is their documented value)."""
+        fields = {"joint position": m.q_rad, "joint velocity": m.qd_rad_s, "applied torque": m.tau_applied_nm,
+                  "pelvis position": m.pelvis_pos_in_world_m, "pelvis orientation": m.pelvis_rot_in_world,
+                  "pelvis velocity": m.pelvis_lin_vel_in_world_m_s,
+                  "pelvis angular velocity": m.pelvis_ang_vel_in_world_rad_s, "pelvis tilt": m.pelvis_tilt_rad,
+                  **{f"{leg} foot wrench": w for leg, w in m.foot_wrench_contact.items()},
+                  **{f"{leg} ankle wrench": w for leg, w in m.foot_wrench_ankle.items()}}
+        return [k for k, v in fields.items() if not np.isfinite(np.asarray(v, dtype=float)).all()]
+
     def _advance(self) -> None:
         self.core.step_tick()
         if self.core.push_events:
@@ -259,6 +311,10 @@ class SimNode(Node):
         m = self.core.measure()
         now = time.monotonic()
         self.t_progress = now
+        bad = self._non_finite(m)
+        if bad:  # a diverged physics state: a fault, never published (fall detection cannot judge NaN)
+            self._finish(EXIT_NONFINITE, f"non-finite simulator state at {m.time_ns * 1e-9:.3f} s: {', '.join(bad)}")
+            return
         self._publish(m)
         if m.fallen:
             self._finish(EXIT_FELL, f"fell: {m.fall_reason}")
@@ -274,12 +330,45 @@ class SimNode(Node):
         for _ in range(min(due, self.p["realtime_max_catchup_ticks"])):
             if not self.new_command:
                 self.missed += 1
+                self._command_missing()
+            elif self.ticks_without_command:
+                self._command_back()
             self.new_command = False
             self._advance()
             if self.finished:
                 return
         if due > self.p["realtime_max_catchup_ticks"]:  # too slow for real time: let the schedule slip
             self.t_start += (due - self.p["realtime_max_catchup_ticks"]) * self.dt_ns * 1e-9
+
+    def _command_missing(self) -> None:
+        """Realtime, a tick without a new command: loss after command_loss_ticks, safe hold
+        after command_timeout_s (armed by the first command)."""
+        self.ticks_without_command += 1
+        if not self.command_seen:
+            return
+        n = self.ticks_without_command
+        if n == self.p["command_loss_ticks"]:
+            self.losses += 1
+            self.get_logger().warning(
+                f"command stream lost: no {topics.JOINT_COMMAND.name} for {n} ticks ({n * self.dt_ns * 1e-6:.0f} ms) "
+                f"at {self.core.time_ns * 1e-9:.3f} s; holding the last command, safe hold after "
+                f"{self.p['command_timeout_s']:g} s")
+        if self.safe_hold:
+            self.safe_hold_ticks += 1
+        elif n * self.dt_ns * 1e-9 >= self.p["command_timeout_s"] - 1e-12:
+            self.safe_hold = True
+            self.safe_hold_ticks += 1
+            self.core.set_command(self.core.q_ref.copy(), np.zeros(len(self.names)), np.zeros(len(self.names)))
+            self.get_logger().error(
+                f"safe hold: no command for {n * self.dt_ns * 1e-9:.3f} s (command_timeout_s "
+                f"{self.p['command_timeout_s']:g}); servos hold the last commanded position with damping")
+
+    def _command_back(self) -> None:
+        if self.command_seen and self.ticks_without_command >= self.p["command_loss_ticks"]:
+            self.get_logger().warning(f"command stream back after {self.ticks_without_command} ticks"
+                                      + (" (safe hold ended)" if self.safe_hold else ""))
+        self.ticks_without_command = 0
+        self.safe_hold = False
 
     # --- publishing ----------------------------------------------------------------------------
     def _publish(self, m) -> None:
@@ -308,8 +397,11 @@ class SimNode(Node):
             "pelvis_tilt_rad": float(m.pelvis_tilt_rad) if m else float("nan"),
             "commands_applied": self.applied, "missed_commands": self.missed,
             "dropped_commands": self.dropped, "stale_commands": self.stale,
+            "command_stream_losses": self.losses, "safe_hold_ticks": self.safe_hold_ticks,
+            "safe_hold": self.safe_hold,
             "real_time_factor": self.real_time_factor(), "run_finished": finished,
             "exit_code": "" if exit_code is None else exit_code,
+            "exit_reason": message if finished else "",
         }
         # pelvis position at tick 0 and now, in world, full precision (repr): the walk's live
         # monitor takes the distance walked from these, independently of the bag
@@ -317,7 +409,7 @@ class SimNode(Node):
         now = [float(v) for v in m.pelvis_pos_in_world_m] if m else [float("nan")] * 3
         for axis, a, b in zip("xyz", start, now):
             values[f"pelvis_start_{axis}_m"], values[f"pelvis_{axis}_m"] = repr(a), repr(b)
-        if level == 0 and self.missed:
+        if level == 0 and (self.missed or self.dropped or self.losses):
             level = 1
         self.pub_status.publish(cdr_template.serialize(msgs.status_msg(to_time_msg(self.core.time_ns), level, message, values)))
 

@@ -79,3 +79,11 @@ sim_node:
     push_duration_s: 0.1
     # realtime: at most this many overdue ticks run back to back [in [1, 10000]]
     realtime_max_catchup_ticks: 10
+    # a command position outside the model's joint limits widened by this much is dropped (rad) [in [0, 1]]
+    command_position_margin_rad: 0.1
+    # a command stamped further than this from the simulator's time is dropped (s) [in [0.001, 1e+06]]
+    command_max_offset_s: 1.0
+    # realtime: this many ticks in a row without a command is a lost command stream (warned once) [in [1, 1000]]
+    command_loss_ticks: 3
+    # realtime: after this long (sim s) without a command the servos hold the last commanded position with damping (docs/sim.md) [in [0.001, 1e+06]]
+    command_timeout_s: 0.1
