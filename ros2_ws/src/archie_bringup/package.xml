@@ -16,6 +16,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>archie_sim</exec_depend>
+  <exec_depend>archie_viz</exec_depend>
   <exec_depend>archie_dynamics</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

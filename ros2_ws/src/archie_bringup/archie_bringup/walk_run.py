@@ -58,6 +58,11 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--min-distance", type=float, default=None, help="success threshold in m (default: planned distance - 0.05)")
     p.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit of the walk in s")
     p.add_argument("--no-analysis", action="store_true", help="skip the figures (summary still written)")
+    p.add_argument("--no-video", action="store_true", help="skip the run's video (video.gif/.mp4 from the bag)")
+    p.add_argument("--video-interval", type=float, default=0.1, help="sim time between video frames in s (default 0.1)")
+    p.add_argument("--foxglove", action="store_true",
+                   help="start archie_foxglove_bridge: a live view for Foxglove at ws://127.0.0.1:PORT")
+    p.add_argument("--foxglove-port", type=int, default=8765, help="the bridge's WebSocket port (default 8765)")
     a = p.parse_args(argv)
     if a.steps < 1:
         p.error("--steps must be at least 1")
@@ -188,13 +193,27 @@ def _log_tails(log_dir: Path, names=("sim", "gait", "torque", "recorder"), lines
     return "\n".join(out)
 
 
+def _render_video(bag_dir: Path, out: Path, interval_s: float) -> dict | None:
+    """The run's video from its bag (archie_viz.video); a failure is reported, not fatal."""
+    from archie_viz.video import render_video
+    try:
+        video = render_video(bag_dir, out, interval_s)
+    except Exception as exc:  # noqa: BLE001 - the walk's result stands without its video
+        print(f"[archie_walk] no video: {exc}", file=sys.stderr)
+        return None
+    print(f"[archie_walk] video {video['path']}: {video['frames']} frames every {interval_s} s, "
+          f"rendered in {video['render_s']} s", flush=True)
+    return video
+
+
 def monitor_waits() -> list[str]:
     """The live monitor's start condition: every node's endpoints discovered ('[pub:]TOPIC=N':
     N subscribers, or with pub: N publishers). The gait plans in its constructor and can come
     up last."""
-    subs = {topics.JOINT_STATES: 1, topics.GAIT_REFERENCE: 2, topics.JOINT_COMMAND: 1,
-            topics.SIM_PELVIS_ODOMETRY: 1, topics.SIM_STATUS: 2}
-    pubs = {topics.GAIT_REFERENCE: 1, topics.JOINT_COMMAND: 1}
+    # /joint_states and the pelvis odometry: the recorder and archie_state_publisher; /tf: the recorder
+    subs = {topics.JOINT_STATES: 2, topics.GAIT_REFERENCE: 2, topics.JOINT_COMMAND: 1,
+            topics.SIM_PELVIS_ODOMETRY: 2, topics.SIM_STATUS: 2, topics.TF: 1}
+    pubs = {topics.GAIT_REFERENCE: 1, topics.JOINT_COMMAND: 1, topics.TF: 1}
     return [f"{t.name}={n}" for t, n in subs.items()] + [f"pub:{t.name}={n}" for t, n in pubs.items()]
 
 
@@ -213,9 +232,10 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
             # longer than start_grace_s on a loaded machine)
             "start_subscribers": 1, "start_wait_s": 60.0,
             # every clock reader matched before tick 0: gait (its own and rclpy's time source),
-            # torque (time source), recorder (recorded and time source); a reader discovered but
-            # not yet matched would miss tick 0 and cost start-up retries
-            "start_clock_subscribers": 5,
+            # torque (time source), recorder (recorded and time source), state publisher (time
+            # source); a reader discovered but not yet matched would miss tick 0 and cost
+            # start-up retries
+            "start_clock_subscribers": 6,
             # and both status readers, the recorder and the live monitor
             "start_status_subscribers": 2}}},
         "gait": {"gait_node": {"ros__parameters": {
@@ -228,6 +248,9 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
         "torque": {"torque_node": {"ros__parameters": dict(sim_time)}},
         "recorder": {"recorder_node": {"ros__parameters": {
             **sim_time, "output_dir": str(bag_dir), "storage": a.storage}}},
+        "state_publisher": {"archie_state_publisher": {"ros__parameters": dict(sim_time)}},
+        **({"foxglove": {"archie_foxglove_bridge": {"ros__parameters": {"port": int(a.foxglove_port)}}}}
+           if getattr(a, "foxglove", False) else {}),
     }
 
 
@@ -278,6 +301,11 @@ def main(argv=None) -> int:
         procs.start("recorder", "recorder_node", files["recorder"])
         procs.start("torque", "torque_node", files["torque"])
         procs.start("gait", "gait_node", files["gait"])
+        procs.start("state_publisher", "archie_state_publisher", files["state_publisher"])
+        if a.foxglove:
+            procs.start("foxglove", "archie_foxglove_bridge", files["foxglove"])
+            print(f"[archie_walk] Foxglove live view: open ws://127.0.0.1:{a.foxglove_port} "
+                  "(layout: docs/foxglove_layout.json)", flush=True)
         monitor = procs.start_cmd("monitor", [
             sys.executable, "-m", "archie_bringup.walk_monitor", "--ready", str(run / "logs" / "ready"),
             "--out", str(live_path), "--timeout", "60", "--wait",
@@ -337,6 +365,8 @@ def main(argv=None) -> int:
     ok = (summary["fell"] is False and (summary["distance_walked_m"] or 0.0) >= min_distance and sim_code == 0
           and summary["bag_missing_messages"] == {})
     summary["success"] = bool(ok)
+    if not a.no_video:
+        summary["video"] = _render_video(bag_dir, run / "video", a.video_interval)
     (run / "summary.json").write_text(json.dumps(summary, indent=2))
     (run / "summary.md").write_text(format_summary_md(summary))
     print(format_summary_md(summary))
