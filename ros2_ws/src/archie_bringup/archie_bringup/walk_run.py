@@ -9,6 +9,16 @@ closes the bag, analyses it and writes a run folder:
     runs/<stamp>/summary.json    distance, fell, worst ZMP margin, peak torques, real-time factor
     runs/<stamp>/summary.md
 
+Supervision (archie_bringup.supervisor): every node process is watched every 0.1 s (exit, and
+a stopped or zombie process); a node that dies or stalls is named on stderr, the others are
+stopped in order (simulator, gait, torque, other nodes, monitor, recorder last so the bag
+closes) and the summary says why. The node processes get the parent-death signal SIGKILL
+(prctl), so none outlives archie_walk, even after SIGKILL of it; SIGINT, SIGTERM and SIGHUP
+stop the nodes in the same order and write the summary. ROS_DOMAIN_ID: --domain-id, else an
+exported ROS_DOMAIN_ID, else a free one (a lock file /tmp/archie_walk_domain_<id>.lock held for
+the run, so concurrent walks never share a domain). DDS binds to loopback only (a Fast DDS
+profile, run/params/fastdds_localhost.xml; docs/bringup.md).
+
 Exit status 0 only if the robot walked forward at least `--min-distance` (default: the
 planned distance minus 5 cm, i.e. 0.55 m for the paper's 0.60 m walk), did not fall, and the
 bag holds every tick the simulator stepped (its per-tick topics: ticks + 1 messages each; in
@@ -18,31 +28,116 @@ from __future__ import annotations
 
 from archie_interfaces import topics
 import argparse
+import fcntl
 import json
 import os
 import random
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from datetime import datetime
 from pathlib import Path
 
 import yaml
 
+from .supervisor import Supervisor, parent_death_signal
 from .walk_summary import format_summary_md, lockstep_retries, missing_messages, run_summary
 
 EXIT_OK, EXIT_WALK_FAILED, EXIT_BAD_OPTIONS, EXIT_PIPELINE_FAILED = 0, 1, 2, 3
+EXIT_NODE_DIED, EXIT_NODE_STALLED, EXIT_TIMEOUT = 4, 5, 6
+EXIT_CODES_TEXT = """exit status:
+  0    success: walked at least --min-distance, no fall, complete bag
+  1    the walk failed: fell, too short, the simulator's state went non-finite, the bag is
+       incomplete (the reason is on stderr and in summary.md)
+  2    bad options (or the walk cannot be planned)
+  3    pipeline failed: nodes did not come up, no bag or an unreadable bag
+  4    a node process died during the walk (named on stderr and in summary.md)
+  5    a node process stalled (stopped: SIGSTOP, a debugger)
+  6    the walk did not finish within --timeout
+  128+N  ended by signal N (130 SIGINT, 143 SIGTERM, 129 SIGHUP): nodes stopped, summary written"""
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Every option with its default; description and epilog as written."""
+
+
+class _Interrupted(Exception):
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _install_signal_handlers() -> None:
+    """SIGINT, SIGTERM, SIGHUP raise _Interrupted once (later ones are ignored while the nodes
+    are stopped and the summary is written)."""
+    def handler(signum, _frame):
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.SIG_IGN)
+        raise _Interrupted(signum)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, handler)
+
+
+def choose_domain_id(requested: int | None, environ: dict) -> tuple[int, object | None]:
+    """(domain id, held lock file or None): `requested` (--domain-id), else an exported
+    ROS_DOMAIN_ID, else the first free one of 1..100 in a random order, a free one being one
+    whose lock file /tmp/archie_walk_domain_<id>.lock this process could lock (held for the run)."""
+    if requested is not None:
+        return requested, None
+    exported = environ.get("ROS_DOMAIN_ID", "").strip()
+    if exported:
+        return int(exported), None
+    ids = list(range(1, 101))
+    random.shuffle(ids)
+    for d in ids:
+        f = open(Path(tempfile.gettempdir()) / f"archie_walk_domain_{d}.lock", "a")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        return d, f
+    raise RuntimeError("no free ROS domain id in 1..100 (every /tmp/archie_walk_domain_*.lock is held)")
+
+
+FASTDDS_LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
+<!-- archie_walk: Fast DDS over UDPv4 bound to the loopback interface only (docs/bringup.md).
+     For a multi-host setup add the host's interface address to interfaceWhiteList (or do not
+     use this file) and unset ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>archie_udp_loopback</transport_id>
+      <type>UDPv4</type>
+      <interfaceWhiteList>
+        <address>127.0.0.1</address>
+      </interfaceWhiteList>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="archie_loopback" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>archie_udp_loopback</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>
+"""
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="archie_walk", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(prog="archie_walk", description=__doc__, epilog=EXIT_CODES_TEXT,
+                                formatter_class=_HelpFormatter)
     p.add_argument("--steps", type=int, default=2,
                    help="number of forward steps before the closing step (default 2, the paper's example)")
     p.add_argument("--step-length", type=float, nargs="+", default=[0.30],
                    help="step length(s) in m: one value for all steps or one per step (default 0.30)")
-    p.add_argument("--time-mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--time-mode", choices=("lockstep", "realtime"), default="lockstep",
+                   help="lockstep: the simulator steps when the tick's command arrived (reproducible); "
+                        "realtime: wall-clock paced")
     p.add_argument("--control-rate-hz", type=float, default=None,
                    help="control tick rate of gait, torque and sim nodes (default 200 lockstep, 100 realtime)")
     p.add_argument("--lookahead-ticks", type=int, default=None,
@@ -52,9 +147,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                         "does not preempt the running one; for throughput) or other (SCHED_OTHER, the usual "
                         "policy; for latency); auto (default) = batch in lockstep, other in realtime")
     p.add_argument("--gui", action="store_true", help="pybullet GUI (needs a display)")
-    p.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
+    p.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage format")
     p.add_argument("--out", type=Path, default=None, help="run folder (default runs/<date-time>)")
-    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: random 1..100)")
+    p.add_argument("--domain-id", type=int, default=None,
+                   help="ROS_DOMAIN_ID (None: an exported ROS_DOMAIN_ID, else a free one of 1..100, locked for the run)")
     p.add_argument("--min-distance", type=float, default=None, help="success threshold in m (default: planned distance - 0.05)")
     p.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit of the walk in s")
     p.add_argument("--no-analysis", action="store_true", help="skip the figures (summary still written)")
@@ -122,8 +218,13 @@ class Processes:
     def start_cmd(self, name: str, cmd: list[str]) -> subprocess.Popen:
         log = open(self.log_dir / f"{name}.log", "wb")
         policy = self.sched
+
+        def preexec():  # in the child: dies with archie_walk (SIGKILL included), scheduling policy
+            parent_death_signal()
+            if policy is not None:
+                _set_own_policy(policy)
         proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-                                preexec_fn=None if policy is None else lambda: _set_own_policy(policy))
+                                preexec_fn=preexec)
         if policy is not None and _policy_of(proc.pid) not in (policy, None):
             print(f"[archie_walk] {name}: could not set scheduling policy {policy}; runs with "
                   f"{_policy_of(proc.pid)}", file=sys.stderr)
@@ -179,7 +280,8 @@ def _wait_ready(ready: Path, monitor: subprocess.Popen, timeout: float) -> None:
 
 
 SIM_EXIT_MEANING = {0: "run finished", 2: "bad parameters", 3: "the robot fell",
-                    4: "lockstep timeout: a tick's command never came"}
+                    4: "lockstep timeout: a tick's command never came",
+                    5: "non-finite simulator state: the physics diverged"}
 
 
 def _log_tails(log_dir: Path, names=("sim", "gait", "torque", "recorder"), lines: int = 8) -> str:
@@ -274,13 +376,24 @@ def main(argv=None) -> int:
         (run / sub).mkdir(parents=True, exist_ok=True)
     bag_dir = run / "bag"
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(a.domain_id if a.domain_id is not None else random.randint(1, 100))
+    try:
+        domain_id, domain_lock = choose_domain_id(a.domain_id, os.environ)
+    except (RuntimeError, ValueError) as exc:
+        print(f"archie_walk: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_OPTIONS
+    env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    if not (env.get("FASTDDS_DEFAULT_PROFILES_FILE") or env.get("FASTRTPS_DEFAULT_PROFILES_FILE")):
+        profile = run / "params" / "fastdds_localhost.xml"  # sockets on loopback only (docs/bringup.md)
+        profile.write_text(FASTDDS_LOCALHOST_PROFILE)
+        env["FASTDDS_DEFAULT_PROFILES_FILE"] = env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile.resolve())
+        env.pop("FASTDDS_BUILTIN_TRANSPORTS", None)  # the profile's UDPv4 transport is the only one
     # Fast DDS over UDP loopback, not shared memory: a reader that falls behind (the recorder
     # stopped 0.5-1.5 s mid-walk) gets what it missed re-sent from the writers' history over
     # UDP, while over shared memory the writer's 512 KB segment is overwritten and those
     # samples are lost for good (measured; CPU within the noise of the default transports).
-    env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+    if "FASTDDS_DEFAULT_PROFILES_FILE" not in env:
+        env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     env.setdefault("ROS_LOG_DIR", str(run / "logs" / "ros"))
     env["PYTHONUNBUFFERED"] = "1"
 
@@ -297,6 +410,9 @@ def main(argv=None) -> int:
     sim_code = None
     wall = 0.0
     cpu_walk: dict[str, float] = {}
+    failure, failure_code = None, None  # why the run failed (one line) and the exit status
+    supervisor = Supervisor(period_s=0.1)
+    _install_signal_handlers()
     try:
         procs.start("recorder", "recorder_node", files["recorder"])
         procs.start("torque", "torque_node", files["torque"])
@@ -315,36 +431,83 @@ def main(argv=None) -> int:
         cpu_start = procs.cpu_seconds()
         sim = procs.start("sim", "sim_node", files["sim"])
         cpu_now = dict(cpu_start)
-        while sim.poll() is None and time.monotonic() - t0 < a.timeout:
-            cpu_now.update(procs.cpu_seconds())  # sampled: a process's last value is <= 0.25 s old
-            time.sleep(0.25)
+        for name, (proc, _) in procs.procs.items():
+            supervisor.watch(name, proc, may_exit=name == "sim")
+        last_cpu = [0.0]
+
+        def sample_cpu():  # sampled: a process's last value is <= 0.25 s old
+            if time.monotonic() - last_cpu[0] >= 0.25:
+                cpu_now.update(procs.cpu_seconds())
+                last_cpu[0] = time.monotonic()
+        fault = supervisor.wait(lambda: sim.poll() is not None, a.timeout, on_tick=sample_cpu)
         sim_code = sim.poll()
-        if sim_code is None:
-            print(f"[archie_walk] walk did not finish within {a.timeout} s", file=sys.stderr)
+        if fault is not None:
+            failure = f"{fault.reason} at {time.monotonic() - t0:.1f} s into the walk"
+            failure_code = EXIT_NODE_DIED if fault.kind == "died" else EXIT_NODE_STALLED
+            print(f"[archie_walk] FAULT: {failure}; stopping the other nodes", file=sys.stderr, flush=True)
+        elif sim_code is None:
+            failure, failure_code = f"walk did not finish within {a.timeout} s", EXIT_TIMEOUT
         wall = time.monotonic() - t0
         cpu_walk = {n: round(v - cpu_start.get(n, 0.0), 2) for n, v in cpu_now.items()}
     except RuntimeError as exc:
-        print(f"[archie_walk] {exc}", file=sys.stderr)
+        failure, failure_code = str(exc), EXIT_PIPELINE_FAILED
+    except _Interrupted as exc:
+        failure, failure_code = f"interrupted by {exc}", 128 + exc.signum
+        print(f"[archie_walk] {failure}: stopping the nodes", file=sys.stderr, flush=True)
     finally:
-        procs.stop("sim")
-        procs.stop("monitor")
-        recorder_code = procs.stop("recorder")
-        procs.stop_all()
-    if sim_code not in (0, None):
-        print(f"[archie_walk] sim_node exited with {sim_code} "
-              f"({SIM_EXIT_MEANING.get(sim_code, 'unexpected')})", file=sys.stderr)
+        try:
+            # in order: the simulator, then the controllers, the monitor, the recorder last
+            # (so it drains and closes the bag)
+            procs.stop("sim")
+            for name in [n for n in procs.procs if n not in ("monitor", "recorder")]:
+                procs.stop(name)
+            procs.stop("monitor")
+            recorder_code = procs.stop("recorder")
+            procs.stop_all()
+        except _Interrupted:  # a signal during the stop: finish stopping, without waiting
+            for proc, _ in procs.procs.values():
+                proc.kill()
+            recorder_code = None
+    try:
+        return _conclude(a, run, bag_dir, live_path, procs, sim_code, recorder_code, wall, cpu_walk, failure,
+                         failure_code, planned_distance, min_distance, lengths)
+    except _Interrupted as exc:
+        return 128 + exc.signum
+
+
+def _failure_summary(run: Path, reason: str, extra: dict) -> None:
+    """summary.json/.md of a run whose bag cannot be analysed: the reason and what is known."""
+    summary = {"success": False, "failure_reason": reason, **extra}
+    (run / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    (run / "summary.md").write_text(f"# Archie walk\n\n- result: **FAILED**: {reason}\n"
+                                    + "".join(f"- {k}: {v}\n" for k, v in extra.items()))
+
+
+def _conclude(a, run, bag_dir, live_path, procs, sim_code, recorder_code, wall, cpu_walk, failure, failure_code,
+              planned_distance, min_distance, lengths) -> int:
+    """After the nodes stopped: the summary (with the failure's reason) and the exit status."""
+    live = json.loads(live_path.read_text()) if live_path.exists() else None
+    sim_reason = ((live or {}).get("status") or {}).get("exit_reason") or ""
+    if failure is None and sim_code not in (0, None):
+        failure = (f"sim_node exited with {sim_code} ({SIM_EXIT_MEANING.get(sim_code, 'unexpected')})"
+                   + (f": {sim_reason}" if sim_reason else ""))
+        failure_code = EXIT_WALK_FAILED
+    known = {"sim_exit_code": sim_code, "recorder_exit_code": recorder_code, "time_mode": a.time_mode,
+             "live": live, "logs": str(run / "logs")}
     if not (bag_dir / "metadata.yaml").exists():
-        print(f"[archie_walk] no bag written (recorder exit {recorder_code}); see {run / 'logs'}\n"
-              f"{_log_tails(run / 'logs')}", file=sys.stderr)
-        return EXIT_PIPELINE_FAILED
+        reason = (failure + "; " if failure else "") + f"no bag written (recorder exit {recorder_code})"
+        print(f"[archie_walk] FAILED: {reason}; see {run / 'logs'}\n{_log_tails(run / 'logs')}", file=sys.stderr)
+        _failure_summary(run, reason, known)
+        return failure_code if failure_code not in (None, EXIT_WALK_FAILED) else EXIT_PIPELINE_FAILED
 
     from archie_bags.reader import BagError
     try:
         summary = run_summary(bag_dir, run / "analysis", analysis=not a.no_analysis, wall_time_s=wall)
     except BagError as exc:
-        print(f"[archie_walk] the run's bag cannot be analysed: {exc}; see {run / 'logs'}\n"
-              f"{_log_tails(run / 'logs')}", file=sys.stderr)
-        return EXIT_PIPELINE_FAILED
+        reason = (failure + "; " if failure else "") + f"the run's bag cannot be analysed: {exc}"
+        print(f"[archie_walk] FAILED: {reason}; see {run / 'logs'}\n{_log_tails(run / 'logs')}", file=sys.stderr)
+        _failure_summary(run, reason, known)
+        return failure_code if failure_code not in (None, EXIT_WALK_FAILED) else EXIT_PIPELINE_FAILED
     # CPU seconds per process from the simulator's start to its end (the sim's own includes
     # its start-up): where the pipeline's time goes, beside the real-time factor
     summary["cpu_s_during_walk"] = cpu_walk
@@ -352,7 +515,7 @@ def main(argv=None) -> int:
                     "sim_exit_code": sim_code, "time_mode": a.time_mode,
                     "sched": a.sched if not procs.sched_refused else f"{a.sched} (refused: {', '.join(procs.sched_refused)})",
                     "step_lengths_m": list(lengths)})
-    summary["live"] = json.loads(live_path.read_text()) if live_path.exists() else None
+    summary["live"] = live
     # The bag must hold every tick the simulator stepped (no data silently lost).
     ticks = ((summary["live"] or {}).get("status") or {}).get("ticks")
     summary["bag_missing_messages"] = (None if ticks in (None, "") else
@@ -365,12 +528,21 @@ def main(argv=None) -> int:
     ok = (summary["fell"] is False and (summary["distance_walked_m"] or 0.0) >= min_distance and sim_code == 0
           and summary["bag_missing_messages"] == {})
     summary["success"] = bool(ok)
+    if failure is None and not ok:
+        failure = ("the robot fell" + (f": {summary.get('fall_message')}" if summary.get("fall_message") else "")
+                   if summary["fell"] is not False else
+                   f"the bag is incomplete: missing {summary['bag_missing_messages']}" if summary["bag_missing_messages"]
+                   else f"walked {summary['distance_walked_m'] or 0.0:.3f} m, less than {min_distance:.3f} m")
+    summary["failure_reason"] = failure
+    if failure:
+        summary["success"], ok = False, False
+        print(f"[archie_walk] FAILED: {failure}", file=sys.stderr, flush=True)
     if not a.no_video:
         summary["video"] = _render_video(bag_dir, run / "video", a.video_interval)
     (run / "summary.json").write_text(json.dumps(summary, indent=2))
     (run / "summary.md").write_text(format_summary_md(summary))
     print(format_summary_md(summary))
-    return EXIT_OK if ok else EXIT_WALK_FAILED
+    return EXIT_OK if ok else (failure_code or EXIT_WALK_FAILED)
 
 
 if __name__ == "__main__":

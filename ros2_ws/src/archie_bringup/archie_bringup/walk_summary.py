@@ -22,7 +22,11 @@ def run_summary(bag_dir: Path, analysis_dir: Path, analysis: bool, wall_time_s: 
     summary = {k: full.get(k) for k in KEYS}
     if summary["real_time_factor"] is None and wall_time_s > 0:
         summary["real_time_factor"] = full["duration_s"] / wall_time_s
-    summary["wall_time_s"] = wall_time_s
+    # the wall time that goes with the real-time factor: the simulator's own (from tick 0), so
+    # factor, sim and wall time agree; the walk's wall time with the simulator's start-up beside it
+    rtf, sim_s = summary["real_time_factor"], full.get("duration_s")
+    summary["wall_time_s"] = sim_s / rtf if rtf and sim_s else wall_time_s
+    summary["wall_time_with_startup_s"] = wall_time_s
     summary["bag"] = str(bag_dir)
     summary["analysis_dir"] = str(analysis_dir) if analysis else None
     return summary
@@ -35,8 +39,10 @@ def missing_messages(stamp_counts: dict[str, int], ticks: int, lockstep: bool) -
     stepped tick also had its references and command (at least `ticks` of each of those topics)."""
     from archie_interfaces.topics import COMMAND_PER_TICK_TOPICS, SIM_PER_TICK_TOPICS
     ticks = int(ticks)
+    # only shortfalls: a bag can hold more ticks than the live count (the monitor's last
+    # /sim/status may be older than the last tick), which is not a loss (issue 15: no negative counts)
     out = {t: ticks + 1 - stamp_counts.get(t, 0) for t in SIM_PER_TICK_TOPICS
-           if stamp_counts.get(t, 0) != ticks + 1}
+           if stamp_counts.get(t, 0) < ticks + 1}
     if lockstep:
         out.update({t: ticks - stamp_counts.get(t, 0) for t in COMMAND_PER_TICK_TOPICS
                     if stamp_counts.get(t, 0) < ticks})
@@ -63,7 +69,9 @@ def _commands_line(s: dict) -> str:
     if not st:
         return f"- missed commands: {s.get('missed_commands')}"
     if st.get("time_mode") == "realtime":
-        return f"- commands held (none arrived for the tick): {st.get('missed_commands')} of {st.get('ticks')} ticks"
+        return (f"- commands held (none arrived for the tick): {st.get('missed_commands')} of {st.get('ticks')} ticks; "
+                f"command stream lost {st.get('command_stream_losses', 'n/a')} times, safe hold "
+                f"{st.get('safe_hold_ticks', 'n/a')} ticks; {st.get('dropped_commands')} dropped")
     retries = s.get("lockstep_retries")
     return (f"- commands: {st.get('commands_applied')} applied for {st.get('ticks')} ticks, "
             f"{st.get('dropped_commands')} dropped, {st.get('stale_commands')} stale"
@@ -83,7 +91,8 @@ def format_summary_md(s: dict) -> str:
     def f(x, fmt="{:.3f}"):
         return "n/a" if x is None else fmt.format(x)
     lines = ["# Archie walk", "",
-             f"- result: **{'success' if s.get('success') else 'FAILED'}**",
+             f"- result: **{'success' if s.get('success') else 'FAILED'}**"
+             + (f": {s['failure_reason']}" if s.get("failure_reason") else ""),
              f"- distance walked: {f(s['distance_walked_m'])} m (required {f(s.get('min_distance_m'))} m, "
              f"planned {f(s.get('planned_distance_m'))} m)",
              f"- fell: {s['fell']}" + (f" ({s['fall_message']})" if s.get("fall_message") else ""),

@@ -1,0 +1,104 @@
+"""Supervisor: watches a set of node processes, names the first that dies or stalls, stops
+the rest in order. Usable without archie_walk (any Popen objects).
+
+Liveness, checked every `period_s` (0.1 s), so a fault is named within about 0.1 s (< 1 s):
+- exit: `Popen.poll()` of each watched process (a process expected to end, like the simulator
+  at the end of its run, is marked `may_exit`);
+- stall: the process state in /proc/<pid>/stat: 'T'/'t' (stopped, SIGSTOP, a debugger) or
+  'Z' (zombie). A node alive but deadlocked in lockstep is caught by the simulator's own
+  lockstep timeout (its exit names the tick); this is the process-level watch, not a heartbeat
+  of each topic.
+
+`parent_death_signal()` is a preexec_fn that makes the kernel SIGKILL a child when its parent
+(archie_walk) dies, however it dies (prctl PR_SET_PDEATHSIG; Linux).
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+PR_SET_PDEATHSIG = 1
+
+
+def parent_death_signal(sig: int = signal.SIGKILL) -> None:
+    """In the child before exec: the kernel sends `sig` when the parent exits (kept across
+    exec). A refusal (no prctl) is ignored."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
+        if os.getppid() == 1:  # the parent died before prctl took effect
+            os._exit(1)
+    except (OSError, AttributeError):
+        pass
+
+
+def process_state(pid: int) -> str | None:
+    """The one-letter state of /proc/<pid>/stat (R, S, D, T, t, Z, ...); None if unknown."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return None
+
+
+@dataclass(frozen=True)
+class Fault:
+    """What the supervisor found: `kind` 'died' or 'stalled', the process name, the reason."""
+
+    kind: str
+    name: str
+    reason: str
+    t_monotonic: float
+
+
+class Supervisor:
+    """Watch named processes: `watch(name, proc, may_exit=False)`, then `check()` (returns the
+    first Fault or None) or `wait(until, timeout)`."""
+
+    def __init__(self, period_s: float = 0.1):
+        self.period_s = period_s
+        self.procs: dict[str, tuple[subprocess.Popen, bool]] = {}
+        self.fault: Fault | None = None
+
+    def watch(self, name: str, proc: subprocess.Popen, may_exit: bool = False) -> None:
+        self.procs[name] = (proc, may_exit)
+
+    def unwatch(self, name: str) -> None:
+        self.procs.pop(name, None)
+
+    def check(self) -> Fault | None:
+        if self.fault is not None:
+            return self.fault
+        now = time.monotonic()
+        for name, (proc, may_exit) in self.procs.items():
+            code = proc.poll()
+            if code is not None:
+                if may_exit:
+                    continue
+                how = f"killed by signal {signal.Signals(-code).name}" if code < 0 else f"exited with {code}"
+                self.fault = Fault("died", name, f"{name} (pid {proc.pid}) {how}", now)
+                return self.fault
+            state = process_state(proc.pid)
+            if state in ("T", "t"):
+                self.fault = Fault("stalled", name, f"{name} (pid {proc.pid}) stalled: process stopped (state {state})", now)
+                return self.fault
+            if state == "Z":
+                self.fault = Fault("died", name, f"{name} (pid {proc.pid}) died (zombie)", now)
+                return self.fault
+        return None
+
+    def wait(self, done, timeout_s: float, on_tick=None) -> Fault | None:
+        """Poll until `done()` is true, a fault, or `timeout_s`; `on_tick()` each period."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and not done():
+            fault = self.check()
+            if fault is not None:
+                return fault
+            if on_tick is not None:
+                on_tick()
+            time.sleep(self.period_s)
+        return self.check()
