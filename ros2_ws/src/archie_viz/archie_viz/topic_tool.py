@@ -88,7 +88,11 @@ def cmd_list(node, a) -> int:
 
 
 def cmd_info(node, a) -> int:
-    msgtype = _topic_type(node, a.topic, a.discovery)
+    import rclpy
+    end = time.monotonic() + a.discovery  # the whole discovery time: every endpoint and its node's name
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    msgtype = _topic_type(node, a.topic, 0.0)
     pubs, subs = node.get_publishers_info_by_topic(a.topic), node.get_subscriptions_info_by_topic(a.topic)
     if msgtype is None:
         print(f"archie_topic: unknown topic {a.topic}", file=sys.stderr)
