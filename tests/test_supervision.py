@@ -128,8 +128,7 @@ def test_sigkill_of_archie_walk_leaves_no_node_and_sockets_are_on_loopback(tmp_p
         walk.proc.wait(10)
         wait_for(lambda: not any(_alive(p) for p in pids.values()), 5.0,
                  f"the node processes {pids} to die with archie_walk")
-        if wide:  # open (docs/bringup.md): the Fast DDS profile's interfaceWhiteList does not take effect yet
-            pytest.xfail("node sockets bound beyond loopback:\n" + "\n".join(wide))
+        assert wide == [], "node sockets bound beyond loopback:\n" + "\n".join(wide)
     finally:
         walk.stop()
 

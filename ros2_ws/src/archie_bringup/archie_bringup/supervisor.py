@@ -75,6 +75,9 @@ class Supervisor:
             return self.fault
         now = time.monotonic()
         for name, (proc, may_exit) in self.procs.items():
+            # the state is read before poll(): a process that exited in between is then reaped by
+            # poll() and judged by its exit code (and may_exit), never reported as a zombie
+            state = process_state(proc.pid)
             code = proc.poll()
             if code is not None:
                 if may_exit:
@@ -82,12 +85,8 @@ class Supervisor:
                 how = f"killed by signal {signal.Signals(-code).name}" if code < 0 else f"exited with {code}"
                 self.fault = Fault("died", name, f"{name} (pid {proc.pid}) {how}", now)
                 return self.fault
-            state = process_state(proc.pid)
             if state in ("T", "t"):
                 self.fault = Fault("stalled", name, f"{name} (pid {proc.pid}) stalled: process stopped (state {state})", now)
-                return self.fault
-            if state == "Z":
-                self.fault = Fault("died", name, f"{name} (pid {proc.pid}) died (zombie)", now)
                 return self.fault
         return None
 

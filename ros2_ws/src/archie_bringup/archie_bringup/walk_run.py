@@ -103,14 +103,15 @@ def choose_domain_id(requested: int | None, environ: dict) -> tuple[int, object 
 
 
 FASTDDS_LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
-<!-- archie_walk: Fast DDS over UDPv4 bound to the loopback interface only (docs/bringup.md).
-     For a multi-host setup add the host's interface address to interfaceWhiteList (or do not
-     use this file) and unset ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. -->
+<!-- archie_walk: Fast DDS over UDPv4 on the loopback interface only (docs/bringup.md): every
+     socket bound to 127.0.0.1, discovery by unicast to the local participants (initial peers
+     127.0.0.1, participant ids 0..31). For a multi-host setup do not use this file. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>
       <transport_id>archie_udp_loopback</transport_id>
       <type>UDPv4</type>
+      <maxInitialPeersRange>32</maxInitialPeersRange>
       <interfaceWhiteList>
         <address>127.0.0.1</address>
       </interfaceWhiteList>
@@ -122,6 +123,17 @@ FASTDDS_LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
         <transport_id>archie_udp_loopback</transport_id>
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>
+      <defaultUnicastLocatorList>
+        <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+      </defaultUnicastLocatorList>
+      <builtin>
+        <initialPeersList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </initialPeersList>
+        <metatrafficUnicastLocatorList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </metatrafficUnicastLocatorList>
+      </builtin>
     </rtps>
   </participant>
 </profiles>
@@ -386,8 +398,13 @@ def main(argv=None) -> int:
     if not (env.get("FASTDDS_DEFAULT_PROFILES_FILE") or env.get("FASTRTPS_DEFAULT_PROFILES_FILE")):
         profile = run / "params" / "fastdds_localhost.xml"  # sockets on loopback only (docs/bringup.md)
         profile.write_text(FASTDDS_LOCALHOST_PROFILE)
+        # Fast DDS 2.x (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE, 3.x FASTDDS_DEFAULT_PROFILES_FILE
         env["FASTDDS_DEFAULT_PROFILES_FILE"] = env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile.resolve())
         env.pop("FASTDDS_BUILTIN_TRANSPORTS", None)  # the profile's UDPv4 transport is the only one
+        # The profile keeps discovery on this host by itself. rmw_fastrtps's LOCALHOST range would
+        # add a transport of its own with sockets on every interface (measured with ss), so the
+        # nodes get the range that leaves the transports to the profile.
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
     # Fast DDS over UDP loopback, not shared memory: a reader that falls behind (the recorder
     # stopped 0.5-1.5 s mid-walk) gets what it missed re-sent from the writers' history over
     # UDP, while over shared memory the writer's 512 KB segment is overwritten and those
