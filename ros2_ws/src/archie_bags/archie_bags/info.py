@@ -1,14 +1,17 @@
-"""archie_bag_info BAG: what `ros2 bag info` shows, without ROS tools.
+"""archie_bag_info BAG: what `ros2 bag info` shows, without ROS tools; --repair makes a bag
+that was not closed (recorder killed, disk full) readable first.
 
 Files, size, storage, duration, start/end, message count, and per topic: type, count,
 serialization format, rate (Hz, from the topic's first and last receive time) and the
 offered QoS. The storage file is scanned once (raw, nothing decoded), which also proves it
-complete. Bag problems: one-line message, exit status 2.
+complete. Bag problems: one-line message, exit status 2. Output into a closed pipe
+(`archie_bag_info --json BAG | head`) ends the command quietly, as SIGPIPE ends other tools.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from datetime import datetime, timezone
 from pathlib import Path
@@ -94,9 +97,23 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(prog="archie_bag_info", description=__doc__.split("\n\n")[0])
     p.add_argument("bag", type=Path, help="bag directory (or its .mcap/.db3 file)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--repair", action="store_true",
+                   help="first make a bag that was not closed readable, in place (like `ros2 bag reindex`): "
+                        "sqlite3: merge the write-ahead log, rebuild metadata.yaml; mcap: copy every complete "
+                        "message into a new complete file (the original is kept as <file>.damaged); "
+                        "a complete bag is left as it is")
     a = p.parse_args(argv)
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)   # `| head`: end quietly, no BrokenPipeError
     with cli_errors("archie_bag_info"):
+        repaired = None
+        if a.repair:
+            from .repair import repair_bag
+            repaired = repair_bag(a.bag)
+            if not a.json:
+                print(repaired.line())
         s = bag_summary(a.bag)
+        if repaired is not None and a.json:
+            s["repair"] = {"repaired": repaired.repaired, "counts": repaired.counts, "note": repaired.note}
         print(json.dumps(s, indent=2) if a.json else format_summary(s))
         if s["unknown_types"]:
             listed = ", ".join(f"{t} ({m})" for t, m in s["unknown_types"].items())

@@ -21,6 +21,10 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 EXIT_BAG_ERROR = 2
 
 
+def repair_hint(path) -> str:
+    return f"`archie_bag_info --repair {path}` recovers what it holds"
+
+
 class BagError(Exception):
     """A bag problem; str() is the message for the user."""
 
@@ -53,9 +57,13 @@ def _check_storage_file(f: Path) -> None:
                 raise BagError(f"bag file {f} is corrupt: not an MCAP file (bad start magic)")
             if tail != MCAP_MAGIC:
                 raise BagError(f"bag file {f} is truncated or corrupt: the MCAP end magic is missing "
-                               "(the writer did not close it)")
+                               f"(the writer did not close it); {repair_hint(f.parent)}")
         elif f.suffix == ".db3" and not head.startswith(b"SQLite format 3\x00"):
             raise BagError(f"bag file {f} is corrupt: not an SQLite 3 database")
+    wal = f.with_name(f.name + "-wal")
+    if f.suffix == ".db3" and wal.exists() and wal.stat().st_size > 0:
+        raise BagError(f"bag file {f} is truncated: the writer did not close it (its write-ahead log {wal.name} "
+                       f"is still there); {repair_hint(f.parent)}")
 
 
 def resolve_bag_dir(path: str | Path) -> Path:
@@ -66,8 +74,14 @@ def resolve_bag_dir(path: str | Path) -> Path:
     if p.is_file():
         if p.suffix in (".mcap", ".db3") and (p.parent / "metadata.yaml").exists():
             return p.parent
+        if p.suffix in (".mcap", ".db3"):
+            raise BagError(f"{p} is not a rosbag2 bag: no metadata.yaml next to it (a recorder that did not "
+                           f"close the bag?); {repair_hint(p.parent)}")
         raise BagError(f"{p} is not a rosbag2 bag: give the bag directory (with metadata.yaml)")
     if not (p / "metadata.yaml").exists():
+        if any(c.suffix in (".mcap", ".db3") for c in p.iterdir()):
+            raise BagError(f"{p} is not a rosbag2 bag: no metadata.yaml in the directory, only a storage file "
+                           f"(a recorder that did not close the bag?); {repair_hint(p)}")
         raise BagError(f"{p} is not a rosbag2 bag: no metadata.yaml in the directory")
     return p
 
@@ -178,7 +192,7 @@ class Bag:
                            f"{exc}") from None
         if n != expected:
             raise BagError(f"bag {self.path} is truncated or corrupt: metadata lists {expected} messages, "
-                           f"the storage file holds {n}")
+                           f"the storage file holds {n}; {repair_hint(self.path)}")
 
     def deserialize(self, topic: str, msgtype: str, raw: bytes) -> Any:
         if topic in self._unknown:
@@ -213,10 +227,15 @@ def open_bag(path: str | Path, allow_empty: bool = False) -> Bag:
 
 @contextmanager
 def cli_errors(prog: str):
-    """Turn BagError (and Ctrl-C) into a one-line message on stderr and a non-zero exit."""
+    """Turn BagError, an OSError on a path (permission denied, ...) and Ctrl-C into a one-line
+    message on stderr and a non-zero exit."""
     try:
         yield
-    except BagError as exc:
+    except (BagError, OSError) as exc:
+        if isinstance(exc, OSError) and not isinstance(exc, BrokenPipeError):
+            exc = BagError(f"{exc.filename}: {exc.strerror}" if exc.filename else str(exc))
+        elif isinstance(exc, BrokenPipeError):
+            raise
         text = " ".join(str(exc).split())          # one line, whatever the wrapped error printed
         print(f"{prog}: error: {text[:600]}", file=sys.stderr)
         sys.exit(EXIT_BAG_ERROR)

@@ -4,6 +4,12 @@ Raw subscriptions (CDR bytes, nothing re-serialised) with the QoS of docs/interf
 keep-all reader history; each message is stamped with its receive time on the node's ROS clock
 (sim time under use_sim_time), as `ros2 bag record` stamps it. SIGINT/SIGTERM or the end of the
 run drains the pending messages and closes the bag complete (metadata.yaml written).
+
+Crash safety: the storage is flushed at least every `flush_period_s` of wall time, so a SIGKILL
+loses at most the messages of that last period (`archie_bag_info --repair` then makes the bag
+readable). A full disk: one error line, the bag is finished as far as it goes, exit status
+EXIT_DISK_FULL (3); another write failure: EXIT_WRITE_FAILED (4). Unusable parameters or an
+output_dir that cannot be created: exit 2.
 """
 from __future__ import annotations
 
@@ -18,7 +24,10 @@ from archie_interfaces.stamps import split_ns
 from archie_interfaces.topics import SUITE_TOPICS, message_class, parse_topic_spec, topic_qos
 
 from .recording import Recorder
-from .writer import STORAGES, BagWriteError
+from .writer import STORAGES, BagStorageError, BagWriteError
+
+EXIT_BAD_PARAMS, EXIT_DISK_FULL, EXIT_WRITE_FAILED = 2, 3, 4
+_failure_exit: dict[str, int] = {}     # a storage failure found after the spin ended (drain, close)
 
 SPEC = (
     Param("topics", list(SUITE_TOPICS), "topics to record: '/name' (suite topic) or '/name:pkg/msg/Type'",
@@ -26,6 +35,8 @@ SPEC = (
     Param("output_dir", "", "bag directory to create (must not exist); empty = ./archie_bag_<date>_<time>"),
     Param("storage", "mcap", "storage plugin", choices=tuple(STORAGES)),
     Param("drain_timeout_s", 2.0, "at shutdown, wall seconds to keep taking pending messages", bounds=(0.0, 30.0)),
+    Param("flush_period_s", 1.0, "wall seconds a received message waits at most before it is in the storage file "
+          "(what a SIGKILL or a full disk can lose)", bounds=(0.05, 10.0)),
 )
 
 
@@ -49,6 +60,7 @@ def offered_profiles(node, topic: str):
 
 
 def _make_node():
+    from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
 
     from archie_interfaces.parameters import declare
@@ -63,10 +75,12 @@ def _make_node():
                 classes = {t: message_class(m) for t, m in topics.items()}
                 path = p["output_dir"] or datetime.now().strftime("archie_bag_%Y%m%d_%H%M%S")
                 self.recorder = Recorder(Path(path), topics, p["storage"],
-                                         offered_qos=lambda t: offered_profiles(self, t))
+                                         offered_qos=lambda t: offered_profiles(self, t),
+                                         flush_period_s=float(p["flush_period_s"]))
             except (ValueError, BagWriteError) as exc:
                 self.get_logger().error(f"refusing to start: {exc}")
-                raise SystemExit(2) from None
+                full = isinstance(exc, BagStorageError) and exc.disk_full
+                raise SystemExit(EXIT_DISK_FULL if full else EXIT_BAD_PARAMS) from None
             self.drain_timeout_s = float(p["drain_timeout_s"])
             self.bag_path = Path(path)
             self._closed = False
@@ -79,15 +93,21 @@ def _make_node():
 
             def recorder_for(topic):
                 def record(data):
-                    self.recorder.on_message(topic, clock.now().nanoseconds, data)
-                    if drain:
-                        self._record_queued(topic)
+                    try:
+                        self.recorder.on_message(topic, clock.now().nanoseconds, data)
+                        if drain:
+                            self._record_queued(topic)
+                    except BagStorageError as exc:
+                        self._storage_failed(exc)
                 return record
 
             self._subs = {topic: lean_subscription(self, cls, topic, recorder_for(topic),
                                                    topic_qos(topic).to_rclpy(keep_all=True), raw=True)
                           for topic, cls in classes.items()}
             self.match_watch = MatchWatch(self, self._subs.values())
+            # wall-clock flushes (also under sim time, and while no message arrives)
+            self._flush_timer = self.create_timer(self.recorder.flush_tick_s, self._poll_flush,
+                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
             # SIGINT/SIGTERM set exit_code: spin_node stops between two callbacks, so the rclpy
             # context stays valid for the drain in on_shutdown and no write is interrupted.
             self.exit_code = None
@@ -107,15 +127,37 @@ def _make_node():
             return sum(self._record_queued(topic) for topic in self._subs)
 
         def _request_stop(self, *_):
-            end_spin(self, 0)
+            if self.exit_code is None:       # a storage failure keeps its exit status
+                end_spin(self, 0)
+
+        def _poll_flush(self):
+            try:
+                self.recorder.poll()
+            except BagStorageError as exc:
+                self._storage_failed(exc)
+
+        def _storage_failed(self, exc: BagStorageError):
+            """One error line, stop recording, end the run with the failure's exit status."""
+            if self.exit_code not in (None, 0):
+                return
+            code = EXIT_DISK_FULL if exc.disk_full else EXIT_WRITE_FAILED
+            w = self.recorder.writer
+            self.get_logger().error(
+                f"{exc}: recording stopped after {sum(w.counts.values())} messages in the bag "
+                f"({w.lost_on_failure} not yet flushed were lost); closing {self.bag_path}, exit {code}")
+            _failure_exit["code"] = code
+            end_spin(self, code)
 
         def _drain(self):
             """Take what DDS still delivers after the stop, until 3 quiet polls or the timeout."""
             deadline = time.monotonic() + self.drain_timeout_s
             quiet = 0
-            while time.monotonic() < deadline and quiet < 3:
+            while time.monotonic() < deadline and quiet < 3 and self.recorder.writing:
                 try:
                     quiet = quiet + 1 if self._take_all() == 0 else 0
+                except BagStorageError as exc:
+                    self._storage_failed(exc)
+                    break
                 except Exception:  # noqa: BLE001 - context already shut down
                     break
                 time.sleep(0.05)
@@ -126,9 +168,18 @@ def _make_node():
             self._closed = True
             self._drain()
             counts = self.recorder.close()
+            if self.recorder.writer.failed is not None:     # finishing the bag failed (disk full at close)
+                self._storage_failed(self.recorder.writer.failed)
             summary = ", ".join(f"{t}: {n}" for t, n in sorted(counts.items()))
+            rec = self.recorder
             # print as well as log: the rcl logger may already be gone at interpreter exit
-            line = f"closed bag {self.bag_path}: {sum(counts.values())} messages ({summary})"
+            line = (f"closed bag {self.bag_path}: {sum(counts.values())} messages ({summary}); "
+                    f"{rec.flushes} flushes, longest unflushed {rec.max_unflushed_s:.3f} s, "
+                    f"flush_period_s {rec.flush_period_s:g}")
+            if not rec.writer.complete:
+                line += f"; NOT closed complete: run `archie_bag_info --repair {self.bag_path}`"
+                if rec.writer.failed is not None and rec.writer.failed.disk_full:
+                    line += " once there is space again, or on a copy elsewhere"
             try:
                 self.get_logger().info(line)
             except Exception:
@@ -140,7 +191,8 @@ def _make_node():
 
 def main(args=None) -> None:
     from archie_interfaces.ros_common import spin_node
-    sys.exit(spin_node(_make_node, args))
+    code = spin_node(_make_node, args)
+    sys.exit(code or _failure_exit.get("code", 0))
 
 
 if __name__ == "__main__":

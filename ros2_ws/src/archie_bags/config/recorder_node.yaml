@@ -22,10 +22,14 @@ recorder_node:
       - /robot_description
       - /sim/push
       - /sim/applied_push
+      - /tf
+      - /tf_static
     # bag directory to create (must not exist); empty = ./archie_bag_<date>_<time>
     output_dir: ''
     # storage plugin [one of mcap, sqlite3]
     storage: mcap
     # at shutdown, wall seconds to keep taking pending messages [in [0, 30]]
     drain_timeout_s: 2.0
+    # wall seconds a received message waits at most before it is in the storage file (what a SIGKILL or a full disk can lose) [in [0.05, 10]]
+    flush_period_s: 1.0
     use_sim_time: true
