@@ -65,7 +65,7 @@ def test_reader_reads_every_topic_of_both_formats(bags, walk, storage):
             seen[topic] = seen.get(topic, 0) + 1
             if topic == "/joint_states" and first_js is None:
                 first_js = msg
-        assert seen == counts
+        assert seen == {t: n for t, n in counts.items() if n}   # topics registered without messages (/sim/push)
         assert list(first_js.position) == pytest.approx(list(walk.q_meas[0]))
         assert bag.duration_ns == int(walk.stamps_ns[-1] - walk.stamps_ns[0])
 
