@@ -20,12 +20,15 @@ def node_configs() -> dict[str, tuple[Sequence[Param], str, Mapping[str, Any]]]:
     from archie_dynamics import params as dynamics_params
     from archie_gait import gait_node
     from archie_sim import sim_node
+    from archie_viz import foxglove_bridge, state_publisher_node
     return {
         "archie_gait/config/gait_node.yaml": (gait_node.SPEC, "gait_node", {}),
         "archie_dynamics/config/torque_node.yaml": (dynamics_params.SPEC, "torque_node", {}),
         "archie_sim/config/sim_node.yaml": (sim_node.SPEC, "sim_node", {}),
         "archie_bags/config/recorder_node.yaml": (recorder_node.SPEC, "recorder_node", {"use_sim_time": True}),
         "archie_bags/config/replay_node.yaml": (replay_node.SPEC, "replay_node", {}),
+        "archie_viz/config/archie_state_publisher.yaml": (state_publisher_node.SPEC, "archie_state_publisher", {}),
+        "archie_viz/config/archie_foxglove_bridge.yaml": (foxglove_bridge.SPEC, "archie_foxglove_bridge", {}),
     }
 
 
