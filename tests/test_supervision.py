@@ -187,6 +187,40 @@ def test_help_exits_0_fast_and_starts_nothing(exe):
     assert result["seen"] == set(), f"{exe} --help started {result['seen']}"
 
 
+
+def _console_scripts() -> list[str]:
+    """Every executable the packages declare (setup.py console_scripts)."""
+    import ast
+    out = []
+    for setup in sorted((Path(__file__).resolve().parents[1] / "ros2_ws" / "src").glob("*/setup.py")):
+        for node in ast.walk(ast.parse(setup.read_text())):
+            if isinstance(node, ast.Dict):
+                for k, v in zip(node.keys, node.values):
+                    if isinstance(k, ast.Constant) and k.value == "console_scripts":
+                        out += [e.value.split("=")[0].strip() for e in v.elts]
+    return out
+
+
+TOOLS = [e for e in _console_scripts() if e not in (*NODES, "archie_walk")]
+
+
+def test_every_executable_is_covered():
+    assert len(TOOLS) >= 8 and set(NODES) <= set(_console_scripts())
+
+
+@pytest.mark.parametrize("exe", TOOLS)
+def test_tool_help_exits_0_fast_and_starts_nothing(exe):
+    domain = next_domain_id()
+    result = {}
+    th = threading.Thread(target=lambda: result.update(seen=_graph_nodes(domain, 3.0)))
+    th.start()
+    r = subprocess.run([str(VENV_BIN / exe), "--help"], env=ros_env(domain), capture_output=True, text=True, timeout=5)
+    assert r.returncode == 0, r.stderr
+    assert "usage:" in r.stdout.lower() and "Traceback" not in r.stderr
+    th.join(10)
+    assert result["seen"] == set(), f"{exe} --help started {result['seen']}"
+
+
 BAD_STARTS = {
     "binary params file": lambda d: ["--ros-args", "--params-file", _write(d / "b.yaml", b"\x00\x01\xff\xfe")],
     "params file is a list": lambda d: ["--ros-args", "--params-file", _write(d / "l.yaml", b"[1, 2]\n")],
