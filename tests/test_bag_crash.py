@@ -25,7 +25,7 @@ from ros_helpers import NodeProcess, VENV_BIN, next_domain_id, ros_env, wait_for
 SEQ_TOPICS = ["/joint_states", "/sim/zmp", "/test/header"]
 TOPICS = ["/joint_states", "/sim/zmp", "/test/header:std_msgs/msg/Header"]
 RATE_HZ = 200.0
-RECORD_S = 3.55             # flushes come ~0.9 s apart from the first message: a kill just before one
+RECORD_S = 3.15             # flushes come ~0.8 s apart from the first message: a kill just before one
 FLUSH_PERIOD_S = 1.0
 
 

@@ -22,8 +22,8 @@ class Recorder:
 
     Flushing: on each message and on each `poll()` (the node calls it every `flush_tick_s`
     of wall time), the storage is flushed once the oldest unflushed message is
-    `flush_period_s - flush_tick_s` old, so with polls on time none waits longer than
-    `flush_period_s`. `max_unflushed_s` is the longest any waited (measured, monotonic clock).
+    `flush_period_s - 2 flush_tick_s` old, so even with a poll one tick late none waits longer
+    than `flush_period_s`. `max_unflushed_s` is the longest any waited (measured, monotonic clock).
     A failed write raises BagStorageError (writer.failed is set; later messages are ignored)."""
 
     def __init__(self, path: str | Path, topics: dict[str, str], storage: str = "mcap",
@@ -37,7 +37,7 @@ class Recorder:
         self._offered_qos = offered_qos
         self.flush_period_s = float(flush_period_s)
         self.flush_tick_s = min(FLUSH_TICK_MAX_S, self.flush_period_s / 4)
-        self._flush_after = self.flush_period_s - self.flush_tick_s
+        self._flush_after = self.flush_period_s - 2 * self.flush_tick_s
         self._now = now
         self._oldest: float | None = None     # when the oldest unflushed message was written
         self.flushes = 0
