@@ -166,6 +166,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--min-distance", type=float, default=None, help="success threshold in m (default: planned distance - 0.05)")
     p.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit of the walk in s")
     p.add_argument("--no-analysis", action="store_true", help="skip the figures (summary still written)")
+    p.add_argument("--sim-params", type=Path, default=None, metavar="FILE",
+                   help="YAML mapping of further sim_node parameters (pushes, terrain, model mismatch: docs/sim.md), "
+                        "merged over the walk's own")
     p.add_argument("--no-video", action="store_true", help="skip the run's video (video.gif/.mp4 from the bag)")
     p.add_argument("--video-interval", type=float, default=0.1, help="sim time between video frames in s (default 0.1)")
     p.add_argument("--foxglove", action="store_true",
@@ -415,6 +418,17 @@ def main(argv=None) -> int:
     env["PYTHONUNBUFFERED"] = "1"
 
     params = node_parameters(a, plan.duration_s, bag_dir)
+    if a.sim_params is not None:
+        try:
+            extra = yaml.safe_load(a.sim_params.read_text())
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+            print(f"archie_walk: error: --sim-params {a.sim_params}: {str(exc).splitlines()[0]}", file=sys.stderr)
+            return EXIT_BAD_OPTIONS
+        if not isinstance(extra, dict) or not all(isinstance(k, str) for k in extra):
+            print(f"archie_walk: error: --sim-params {a.sim_params}: expected a mapping of parameter names to values",
+                  file=sys.stderr)
+            return EXIT_BAD_OPTIONS
+        params["sim"]["sim_node"]["ros__parameters"].update(extra)  # the node's spec validates them
     files = {}
     for name, content in params.items():
         files[name] = run / "params" / f"{name}.yaml"
