@@ -87,7 +87,7 @@ class Walk:
         self._t.join(5)
 
 
-@pytest.mark.parametrize("victim", ["torque_node", "gait_node"])
+@pytest.mark.parametrize("victim", ["torque_node", "gait_node", "sim_node", "recorder_node", "archie_state_publisher"])
 def test_kill_9_of_a_node_is_named_within_1_s_and_the_walk_stops_cleanly(tmp_path, victim):
     walk = Walk(tmp_path)
     try:
@@ -105,7 +105,7 @@ def test_kill_9_of_a_node_is_named_within_1_s_and_the_walk_stops_cleanly(tmp_pat
             assert not _alive(pid), f"{name} (pid {pid}) outlived the walk"
         summary = json.loads((walk.out / "summary.json").read_text())
         assert summary["success"] is False and "SIGKILL" in summary["failure_reason"]
-        assert victim.split("_")[0] in summary["failure_reason"]
+        assert victim.removeprefix("archie_").removesuffix("_node") in summary["failure_reason"]
         assert "SIGKILL" in (walk.out / "summary.md").read_text()
         from archie_bags.reader import open_bag
         with open_bag(walk.out / "bag") as bag:

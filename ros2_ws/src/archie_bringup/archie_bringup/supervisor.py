@@ -62,10 +62,15 @@ class Supervisor:
     def __init__(self, period_s: float = 0.1):
         self.period_s = period_s
         self.procs: dict[str, tuple[subprocess.Popen, bool]] = {}
+        self.meanings: dict[str, dict[int, str]] = {}
         self.fault: Fault | None = None
 
-    def watch(self, name: str, proc: subprocess.Popen, may_exit: bool = False) -> None:
+    def watch(self, name: str, proc: subprocess.Popen, may_exit: bool = False,
+              exit_meanings: dict[int, str] | None = None) -> None:
+        """exit_meanings: what the process's own exit codes mean, named in the fault."""
         self.procs[name] = (proc, may_exit)
+        if exit_meanings:
+            self.meanings[name] = dict(exit_meanings)
 
     def unwatch(self, name: str) -> None:
         self.procs.pop(name, None)
@@ -80,9 +85,11 @@ class Supervisor:
             state = process_state(proc.pid)
             code = proc.poll()
             if code is not None:
-                if may_exit:
+                if may_exit and code >= 0:  # a process allowed to end may exit, not be killed
                     continue
                 how = f"killed by signal {signal.Signals(-code).name}" if code < 0 else f"exited with {code}"
+                if code in self.meanings.get(name, {}):
+                    how += f" ({self.meanings[name][code]})"
                 self.fault = Fault("died", name, f"{name} (pid {proc.pid}) {how}", now)
                 return self.fault
             if state in ("T", "t"):

@@ -323,6 +323,11 @@ def _render_video(bag_dir: Path, out: Path, interval_s: float) -> dict | None:
     return video
 
 
+# recorder_node's exit codes (docs/bags.md): a full disk stops the walk with its reason
+RECORDER_EXIT_MEANING = {2: "bad parameters or output directory", 3: "disk full: the bag is readable after "
+                         "archie_bag_info --repair", 4: "a bag write failed"}
+
+
 def monitor_waits() -> list[str]:
     """The live monitor's start condition: every node's endpoints discovered ('[pub:]TOPIC=N':
     N subscribers, or with pub: N publishers). The gait plans in its constructor and can come
@@ -463,7 +468,8 @@ def main(argv=None) -> int:
         sim = procs.start("sim", "sim_node", files["sim"])
         cpu_now = dict(cpu_start)
         for name, (proc, _) in procs.procs.items():
-            supervisor.watch(name, proc, may_exit=name == "sim")
+            meanings = RECORDER_EXIT_MEANING if name == "recorder" else None
+            supervisor.watch(name, proc, may_exit=name == "sim", exit_meanings=meanings)
         last_cpu = [0.0]
 
         def sample_cpu():  # sampled: a process's last value is <= 0.25 s old
@@ -525,6 +531,16 @@ def _conclude(a, run, bag_dir, live_path, procs, sim_code, recorder_code, wall, 
         failure_code = EXIT_WALK_FAILED
     known = {"sim_exit_code": sim_code, "recorder_exit_code": recorder_code, "time_mode": a.time_mode,
              "live": live, "logs": str(run / "logs")}
+    if recorder_code not in (0, None) and bag_dir.exists():
+        # the recorder was killed or ran out of disk: recover what its periodic flushes put on
+        # disk (archie_bag_info --repair) before the bag is judged
+        from archie_bags.reader import BagError as RepairError
+        from archie_bags.repair import repair_bag
+        try:
+            if repair_bag(bag_dir).repaired:
+                print(f"[archie_walk] recorder exited with {recorder_code}: bag {bag_dir} repaired", file=sys.stderr)
+        except (RepairError, FileNotFoundError, ValueError) as exc:
+            print(f"[archie_walk] recorder exited with {recorder_code}: bag not repaired: {exc}", file=sys.stderr)
     if not (bag_dir / "metadata.yaml").exists():
         reason = (failure + "; " if failure else "") + f"no bag written (recorder exit {recorder_code})"
         print(f"[archie_walk] FAILED: {reason}; see {run / 'logs'}\n{_log_tails(run / 'logs')}", file=sys.stderr)
