@@ -68,7 +68,7 @@ def test_numbers_agree_with_the_truth(analysed, walk):
         assert s["tracking"]["rms_rad"][name] == pytest.approx(np.sqrt(np.mean(err[:, j] ** 2)), rel=1e-9)
         assert s["tracking"]["max_rad"][name] == pytest.approx(np.max(np.abs(err[:, j])), rel=1e-9)
         assert s["peak_torque_nm"][name] == pytest.approx(np.max(np.abs(walk.tau_applied[:, j])), rel=1e-9)
-        d = walk.tau_ff[:, j] - walk.tau_applied[:, j]
+        d = walk.tau_ff[:-1, j] - walk.tau_applied[1:, j]   # command of tick k-1 vs effort of tick k, tick 0 out
         assert s["feedforward_vs_applied"]["rms_nm"][name] == pytest.approx(np.sqrt(np.mean(d ** 2)), rel=1e-9)
         assert s["feedforward_vs_applied"]["max_nm"][name] == pytest.approx(np.max(np.abs(d)), rel=1e-9)
     # Pinocchio from the measured state (numerical derivatives) reproduces the applied torques

@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 
 from archie_bags.reader import BagError, open_bag
-from archie_dynamics.admissibility import convex_hull, signed_distance_to_polygon
+from archie_dynamics.admissibility import convex_hull, sole_corners
 from archie_interfaces.topics import SUITE_TOPICS
 from archie_interfaces.vocabulary import PHASES
 from .kinematics import LEGS, PinocchioRobot
 from .series import (absmax, joint_matrix, match_stamps, odometry_pose, point_xyz, rms, take,
                      unique_by_stamp, wrench6)
-from .support import sole_corners_xy, supporting
+from .support import supporting
 from .tables import export_csv, read_tables
 from .torques import recompute_torques
 
@@ -59,12 +59,17 @@ class Run:
     polygons: list = field(default_factory=list)   # (k, hull) at support changes
     status: dict = field(default_factory=dict)
     phase: list = field(default_factory=list)
+    # the command each applied effort answers: /joint_states effort at stamp t is the mean over
+    # the tick that ended at t, i.e. the response to the command stamped t - dt (row 0: NaN)
+    tau_ff_prev: np.ndarray | None = None
 
 
 def _check_topics(bag, allow_missing: bool) -> list[str]:
     warnings = []
     present = {t: m for t, m in SUITE_TOPICS.items() if t in bag.topics}
-    bag.require(present)                        # wrong/unknown types of suite topics
+    # wrong/unknown types of suite topics; a suite topic without messages is fine unless the
+    # analysis needs it (/sim/push, /sim/applied_push are empty in a run without pushes)
+    bag.require(present, optional=[t for t in present if t not in REQUIRED_TOPICS])
     missing = [t for t in REQUIRED_TOPICS if t not in bag.topics or bag.topics[t].count == 0]
     if missing and not allow_missing:
         raise BagError(f"bag {bag.path}: missing topics needed by the analysis: {', '.join(missing)} "
@@ -147,6 +152,10 @@ def build_run(tables, robot: PinocchioRobot, contact_force_n: float, contact_hei
     gref = topics.GAIT_REFERENCE.name  # q_ref, pelvis, ZMP, CoM and phase of the plan: one message per tick
     q_ref = _aligned(tables, gref, stamps, tol, lambda t: joint_matrix(t, "position", names))
     tau_ff = _aligned(tables, topics.JOINT_COMMAND.name, stamps, tol, lambda t: joint_matrix(t, "effort", names))
+    tau_ff_prev = _aligned(tables, topics.JOINT_COMMAND.name, stamps - dt_ns, tol,
+                           lambda t: joint_matrix(t, "effort", names))
+    tau_ff_prev = tau_ff_prev if tau_ff_prev is not None else nan_j.copy()
+    tau_ff_prev[:1] = np.nan            # tick 0: nothing applied yet (effort 0 by definition)
     odom = _aligned(tables, topics.SIM_PELVIS_ODOMETRY.name, stamps, tol, odometry_pose)
     pelvis_pos, pelvis_quat = odom if odom is not None else (nan3, np.full((n, 4), np.nan))
     pref = _aligned(tables, gref, stamps, tol, lambda t: point_xyz(t, "pelvis_pose.position"))
@@ -173,40 +182,82 @@ def build_run(tables, robot: PinocchioRobot, contact_force_n: float, contact_hei
     # forward kinematics of the measured state: soles, CoM
     sole_pose = {leg: (np.full((n, 3, 3), np.nan), np.full((n, 3), np.nan)) for leg in LEGS}
     com = nan3.copy()
-    for k in range(n):
-        if not (np.all(np.isfinite(pelvis_pos[k])) and np.all(np.isfinite(pelvis_quat[k])) and np.any(pelvis_quat[k])
-                and np.all(np.isfinite(q[k]))):
-            continue
+    usable = (np.all(np.isfinite(pelvis_pos), axis=1) & np.all(np.isfinite(pelvis_quat), axis=1)
+              & np.any(pelvis_quat != 0, axis=1) & np.all(np.isfinite(q), axis=1))
+    for k in np.flatnonzero(usable).tolist():
         qc = robot.configuration(pelvis_pos[k], pelvis_quat[k], q[k])
         for leg, (R, p) in robot.sole_poses(qc).items():
             sole_pose[leg][0][k], sole_pose[leg][1][k] = R, p
-        com[k] = robot.com_in_world_m(qc)
+        com[k] = robot.com_in_world_m()         # of qc (sole_poses ran its forward kinematics)
     in_contact = {leg: supporting(sole_pose[leg][0], sole_pose[leg][1], wrench[leg][:, 2], model.sole_length_m,
                                   model.sole_width_m, contact_force_n, contact_height_m) for leg in LEGS}
 
-    margin = {src: np.full(n, np.nan) for src in zmp}
-    polygons = []
-    last_key = None
-    for k in range(n):
-        corners = [sole_corners_xy(sole_pose[leg][0][k], sole_pose[leg][1][k], model.sole_length_m, model.sole_width_m)
-                   for leg in LEGS if in_contact[leg][k] and np.all(np.isfinite(sole_pose[leg][1][k]))]
-        if not corners:
-            last_key = None
-            continue
-        hull = convex_hull(np.concatenate(corners))
-        key = tuple(in_contact[leg][k] for leg in LEGS)
-        if key != last_key:
-            polygons.append((k, hull))
-            last_key = key
-        for src, z in zmp.items():
-            margin[src][k] = signed_distance_to_polygon(z[k, :2], hull)
+    margin, polygons = support_margins(sole_pose, in_contact, zmp, model.sole_length_m, model.sole_width_m)
 
     return Run(joint_names=names, stamps_ns=stamps, t_s=(stamps - stamps[0]) * 1e-9, dt_s=dt_s, q=q, qd=qd,
                tau_applied=tau, q_ref=q_ref if q_ref is not None else nan_j.copy(),
                tau_ff=tau_ff if tau_ff is not None else nan_j.copy(), tau_pin=tau_pin, base_residual=residual,
                pelvis_pos=pelvis_pos, pelvis_quat=pelvis_quat, pelvis_ref_pos=pref if pref is not None else nan3.copy(),
                com_meas=com, com_ref=com_ref if com_ref is not None else nan3.copy(), wrench=wrench,
-               in_contact=in_contact, sole_pose=sole_pose, zmp=zmp, margin=margin, polygons=polygons, phase=phase)
+               in_contact=in_contact, sole_pose=sole_pose, zmp=zmp, margin=margin, polygons=polygons, phase=phase,
+               tau_ff_prev=tau_ff_prev)
+
+
+def support_margins(sole_pose: dict, in_contact: dict, zmp: dict, length_m: float, width_m: float):
+    """Per tick: the support polygon (convex hull of the supporting soles' corners) and each
+    ZMP's signed distance to it (archie_dynamics.admissibility.signed_distance_to_polygon,
+    evaluated for all ticks at once with the same arithmetic). Returns ({src: (N,)}, [(k, hull)
+    at every change of the supporting feet])."""
+    n = len(next(iter(sole_pose.values()))[1])
+    corners = {leg: sole_corners(sole_pose[leg][0], sole_pose[leg][1], length_m, width_m) for leg in LEGS}
+    usable = {leg: in_contact[leg] & np.all(np.isfinite(sole_pose[leg][1]), axis=1) for leg in LEGS}
+    hulls: list = [None] * n
+    polygons = []
+    last_key = None
+    for k in range(n):
+        pts = [corners[leg][k] for leg in LEGS if usable[leg][k]]
+        if not pts:
+            last_key = None
+            continue
+        hull = hulls[k] = convex_hull(np.concatenate(pts))
+        key = tuple(in_contact[leg][k] for leg in LEGS)
+        if key != last_key:
+            polygons.append((k, hull))
+            last_key = key
+    margin = {src: np.full(n, np.nan) for src in zmp}
+    rows = [k for k in range(n) if hulls[k] is not None and len(hulls[k]) >= 3]
+    if not rows or not zmp:
+        return margin, polygons
+    m = max(len(hulls[k]) for k in rows)
+    a = np.zeros((len(rows), m, 2))
+    valid = np.zeros((len(rows), m), dtype=bool)
+    for i, k in enumerate(rows):
+        h = hulls[k]
+        a[i, :len(h)] = h
+        a[i, len(h):] = h[0]                 # padding: repeats of vertex 0 (masked below)
+        valid[i, :len(h)] = True
+    nv = valid.sum(axis=1)
+    b = a[np.arange(len(rows))[:, None], (np.arange(m)[None, :] + 1) % nv[:, None]]   # next vertex (np.roll)
+    edge = b - a
+    length = np.sqrt(edge[..., 0] * edge[..., 0] + edge[..., 1] * edge[..., 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inward = np.stack([-edge[..., 1], edge[..., 0]], axis=-1) / length[..., None]
+        for src, z in zmp.items():
+            p = np.asarray(z[rows, :2], dtype=float)[:, None, :]
+            d = p - a
+            dist_lines = d[..., 0] * inward[..., 0] + d[..., 1] * inward[..., 1]
+            inside = np.all(np.where(valid, dist_lines >= 0, True), axis=1)
+            t = np.clip((d[..., 0] * edge[..., 0] + d[..., 1] * edge[..., 1]) / length ** 2, 0.0, 1.0)
+            closest = a + t[..., None] * edge
+            off = p - closest
+            dist = np.sqrt(off[..., 0] * off[..., 0] + off[..., 1] * off[..., 1])
+            res = np.where(inside, np.min(np.where(valid, dist_lines, np.inf), axis=1),
+                           -np.min(np.where(valid, dist, np.inf), axis=1))
+            pz = p[:, 0, :]
+            res = np.where(np.all(np.isfinite(pz), axis=1), res, -np.inf)
+            res = np.where(np.any(np.isnan(pz), axis=1), np.nan, res)
+            margin[src][rows] = res
+    return margin, polygons
 
 
 def _per_joint(names, values) -> dict:
@@ -284,7 +335,8 @@ def summarize(run: Run, bag, status: dict, margin_bound_m: float, contact_force_
         "contact_height_m": CONTACT_HEIGHT_M,
         "peak_torque_nm": _per_joint(names, absmax(run.tau_applied)),
         "peak_feedforward_torque_nm": _per_joint(names, absmax(run.tau_ff)),
-        "feedforward_vs_applied": _diff_stats(names, run.tau_ff, run.tau_applied),
+        # like with like: the effort at t against the command it answers (stamped t - dt), tick 0 out
+        "feedforward_vs_applied": _diff_stats(names, run.tau_ff_prev, run.tau_applied),
         "pinocchio_vs_applied": _diff_stats(names, run.tau_pin, run.tau_applied),
         "pinocchio_vs_feedforward": _diff_stats(names, run.tau_pin, run.tau_ff),
         "base_residual_rms": {"force_n": _finite(rms(np.linalg.norm(run.base_residual[:, :3], axis=1))),
@@ -307,9 +359,14 @@ def stamp_counts(tables) -> dict[str, int]:
 
 def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, contact_force_n: float | None = None,
                 progress: bool | None = None, allow_missing: bool = False, csv: bool = True,
-                figures: bool = True, timings: dict | None = None) -> dict:
+                figures: bool = True, timings: dict | None = None, decode: str = "numpy",
+                parallel: bool = True) -> dict:
     """Analyse the bag at `path`; write into `out_dir`: fig*.png, zmp/com/tracking PNGs,
-    csv/<topic>.csv, summary.json, report.md. Returns the summary dict (BagError on bad bags)."""
+    csv/<topic>.csv, summary.json, report.md. Returns the summary dict (BagError on bad bags).
+    decode: 'numpy' (fixed-layout topics by offsets) or 'objects' (every message deserialised;
+    the same tables, slower: see tables.read_tables). parallel: the CSVs (from the tables on) and
+    part of the figures are written by forked processes while this one goes on (timings: 'csv'
+    is then the rest of the wait for the CSVs)."""
     out = Path(out_dir)
     timings = timings if timings is not None else {}
     clock = time.perf_counter()
@@ -321,8 +378,11 @@ def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, c
         clock = now
     with open_bag(path) as bag:
         warnings = _check_topics(bag, allow_missing)
-        tables = read_tables(bag, progress=progress)
+        tables = read_tables(bag, progress=progress, decode=decode)
         lap("read")
+        out.mkdir(parents=True, exist_ok=True)
+        # the CSVs need only the tables: written by a forked process during the rest
+        csv_child = _in_child(export_csv, tables, out / "csv") if (csv and parallel) else None
         robot = PinocchioRobot()
         if contact_force_n is None:
             contact_force_n = CONTACT_FORCE_FRACTION * robot.model.total_mass_kg * robot.model.gravity_m_s2
@@ -332,19 +392,46 @@ def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, c
         summary["stamp_counts"] = stamp_counts(tables)
         lap("dynamics")
     summary["warnings"] = warnings
-    out.mkdir(parents=True, exist_ok=True)
+    csv_files = {t: t.strip("/").replace("/", "__") + ".csv" for t, tab in tables.items() if tab.n}
     if figures:
-        from .figures import make_figures
-        summary["figures"] = make_figures(run, robot.model, out, margin_bound_m)
+        from .figures import FIGURES, SECOND_GROUP, make_figures
+        fig_child = _in_child(make_figures, run, robot.model, out, margin_bound_m, SECOND_GROUP) if parallel else None
+        drawn = make_figures(run, robot.model, out, margin_bound_m,
+                             only=[k for k in FIGURES if k not in SECOND_GROUP] if fig_child else None)
+        if fig_child is not None:
+            drawn.update({k: f"{k}.png" for k in SECOND_GROUP} if fig_child() else
+                         make_figures(run, robot.model, out, margin_bound_m, SECOND_GROUP))
+        summary["figures"] = {k: drawn[k] for k in FIGURES}
     else:
         summary["figures"] = {}
     lap("figures")
-    summary["csv"] = {t: f"csv/{f}" for t, f in export_csv(tables, out / "csv").items()} if csv else {}
+    if csv:
+        if not (csv_child is not None and csv_child()):    # sequential, or the child failed: here (errors surface)
+            csv_files = export_csv(tables, out / "csv")
+        summary["csv"] = {t: f"csv/{f}" for t, f in csv_files.items()}
+    else:
+        summary["csv"] = {}
     lap("csv")
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
     from .report import write_report
     write_report(summary, out / "report.md")
     return summary
+
+
+def _in_child(fn, *args):
+    """Run fn(*args) in a forked process (writing files while the parent goes on); returns a
+    function that waits for it: True if it succeeded. None where fork is unavailable."""
+    import multiprocessing
+    import os
+    if not hasattr(os, "fork"):
+        return None
+    proc = multiprocessing.get_context("fork").Process(target=fn, args=args, daemon=True)
+    proc.start()
+
+    def wait() -> bool:
+        proc.join()
+        return proc.exitcode == 0
+    return wait
 
 
 def _json_default(o):

@@ -4,8 +4,10 @@ fig2_joint_angles_right.png / fig3_joint_angles_left.png  the paper's Fig. 2-3: 
     ankle (pitch) angles of each leg over the walk, reference (/gait/reference position) vs
     measured (/joint_states), deg.
 fig6_joint_torques_left.png / fig7_joint_torques_right.png  the paper's Fig. 6-7: the five
-    joint torques of each leg: feedforward (/archie/joint_command effort), Pinocchio RNEA
-    recomputed from the measured state, applied in simulation (/joint_states effort), N m.
+    joint torques of each leg: feedforward (/archie/joint_command effort, drawn at the tick it is
+    applied in: the command stamped t - dt against the effort stamped t, the mean over the tick
+    that ended at t; tick 0 left out), Pinocchio RNEA recomputed from the measured state, applied
+    in simulation (/joint_states effort), N m.
 zmp_top_view.png   planned, inverse-dynamics and measured ZMP over the footprints and support
     polygons (top view), plus CoM ground track.
 zmp_margin.png     signed distance of each ZMP to the support polygon edge over time.
@@ -57,10 +59,12 @@ def _torques(run, leg, path):
     fig, axes = plt.subplots(5, 1, figsize=(8, 10), sharex=True)
     for ax, jt in zip(axes, joints):
         j = run.joint_names.index(f"{leg}_{jt}")
-        ax.plot(run.t_s, run.tau_ff[:, j], color="tab:blue", lw=1.2, label="feedforward (torque node)")
+        # the feedforward drawn at the tick it is applied in (the command of the previous tick)
+        ax.plot(run.t_s, run.tau_ff_prev[:, j], color="tab:blue", lw=1.2,
+                label="feedforward (torque node; previous tick's command, as applied)")
         ax.plot(run.t_s, run.tau_pin[:, j], "--", color="tab:green", lw=1.0, label="Pinocchio RNEA (measured state)")
         ax.plot(run.t_s, run.tau_applied[:, j], color="tab:red", lw=0.8, alpha=0.8, label="applied (simulation)")
-        d = run.tau_ff[:, j] - run.tau_applied[:, j]
+        d = run.tau_ff_prev[:, j] - run.tau_applied[:, j]
         ax.set_ylabel(f"{jt.replace('_', ' ')}\n(N m)")
         ax.text(0.01, 0.95, f"ff-applied RMS {rms(d):.3f}, max {absmax(d):.3f} N m", transform=ax.transAxes,
                 va="top", fontsize=8, bbox=dict(fc="white", alpha=0.7, lw=0))
@@ -153,17 +157,25 @@ def _tracking(run, path):
     return _save(fig, path)
 
 
-def make_figures(run, model, out_dir: Path, margin_bound_m: float) -> dict[str, str]:
+FIGURES = ("fig2_joint_angles_right", "fig3_joint_angles_left", "fig6_joint_torques_left", "fig7_joint_torques_right",
+           "zmp_top_view", "zmp_margin", "com_pelvis", "tracking_error")
+# two groups of about equal drawing time (analyze_bag draws one in a forked process)
+SECOND_GROUP = ("zmp_margin", "com_pelvis", "tracking_error")
+
+
+def make_figures(run, model, out_dir: Path, margin_bound_m: float, only=None) -> dict[str, str]:
+    """Draw the figures (`only`: those keys) into out_dir; {key: file name} in FIGURES order."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    draw = {
+        "fig2_joint_angles_right": lambda p: _angles(run, "right", p),
+        "fig3_joint_angles_left": lambda p: _angles(run, "left", p),
+        "fig6_joint_torques_left": lambda p: _torques(run, "left", p),
+        "fig7_joint_torques_right": lambda p: _torques(run, "right", p),
+        "zmp_top_view": lambda p: _zmp_top(run, model, p),
+        "zmp_margin": lambda p: _margin(run, p, margin_bound_m),
+        "com_pelvis": lambda p: _com_pelvis(run, p),
+        "tracking_error": lambda p: _tracking(run, p),
+    }
     with np.errstate(invalid="ignore"):
-        return {
-            "fig2_joint_angles_right": _angles(run, "right", out_dir / "fig2_joint_angles_right.png"),
-            "fig3_joint_angles_left": _angles(run, "left", out_dir / "fig3_joint_angles_left.png"),
-            "fig6_joint_torques_left": _torques(run, "left", out_dir / "fig6_joint_torques_left.png"),
-            "fig7_joint_torques_right": _torques(run, "right", out_dir / "fig7_joint_torques_right.png"),
-            "zmp_top_view": _zmp_top(run, model, out_dir / "zmp_top_view.png"),
-            "zmp_margin": _margin(run, out_dir / "zmp_margin.png", margin_bound_m),
-            "com_pelvis": _com_pelvis(run, out_dir / "com_pelvis.png"),
-            "tracking_error": _tracking(run, out_dir / "tracking_error.png"),
-        }
+        return {key: draw[key](out_dir / f"{key}.png") for key in FIGURES if only is None or key in only}

@@ -44,7 +44,11 @@ class PinocchioRobot:
         return {leg: (self.data.oMf[f].rotation.copy(), self.data.oMf[f].translation.copy())
                 for leg, f in self.sole_frame.items()}
 
-    def com_in_world_m(self, qconf: np.ndarray) -> np.ndarray:
+    def com_in_world_m(self, qconf: np.ndarray | None = None) -> np.ndarray:
+        """CoM of qconf; None: of the configuration of the last forward() (sole_poses), no
+        second forward kinematics (the same numbers)."""
+        if qconf is None:
+            return pin.centerOfMass(self.pm, self.data, pin.KinematicLevel.POSITION, False).copy()
         return pin.centerOfMass(self.pm, self.data, qconf).copy()
 
     def external_forces(self, sole_wrenches: dict[str, np.ndarray]):

@@ -36,7 +36,8 @@ def write_report(s: dict, path: Path) -> None:
           f"| share of the walk with measured margin > {s['zmp_margin_bound_m'] * 1000:.0f} mm | "
           f"{_f(share * 100 if share is not None else None, '{:.1f} %')} |",
           f"| share of the walk without support | {_f((s['share_without_support'] or 0) * 100, '{:.1f} %')} |",
-          f"| feedforward vs applied torque (all joints) | RMS {_f(s['feedforward_vs_applied']['overall_rms_nm'])} N m, "
+          "| feedforward vs applied torque (all joints; command of tick k-1 vs effort of tick k) | "
+          f"RMS {_f(s['feedforward_vs_applied']['overall_rms_nm'])} N m, "
           f"max {_f(s['feedforward_vs_applied']['overall_max_nm'])} N m |",
           f"| Pinocchio vs applied torque (all joints) | RMS {_f(s['pinocchio_vs_applied']['overall_rms_nm'])} N m, "
           f"max {_f(s['pinocchio_vs_applied']['overall_max_nm'])} N m |",

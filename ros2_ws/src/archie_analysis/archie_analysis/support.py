@@ -30,11 +30,14 @@ def sole_corner_heights_m(R: np.ndarray, p: np.ndarray, length_m: float, width_m
 def supporting(R_all: np.ndarray, p_all: np.ndarray, fz_n: np.ndarray, length_m: float, width_m: float,
                force_n: float, height_m: float) -> np.ndarray:
     """(N,) bool: the foot supports (flat within height_m of the ground, or normal force > force_n)."""
-    n = len(fz_n)
-    flat = np.zeros(n, dtype=bool)
-    for k in range(n):
-        if np.all(np.isfinite(p_all[k])) and np.all(np.isfinite(R_all[k])):
-            flat[k] = np.max(np.abs(sole_corner_heights_m(R_all[k], p_all[k], length_m, width_m))) <= height_m
+    hl, hw = length_m / 2, width_m / 2
+    local = np.array([[hl, hw, 0], [-hl, hw, 0], [-hl, -hw, 0], [hl, -hw, 0]])
+    R_all, p_all = np.asarray(R_all, float), np.asarray(p_all, float)
+    good = np.all(np.isfinite(p_all), axis=1) & np.all(np.isfinite(R_all), axis=(1, 2))
+    heights = np.full((len(fz_n), 4), np.inf)
+    if good.any():       # sole_corner_heights_m for every tick at once (the same matmul)
+        heights[good] = (local @ np.swapaxes(R_all[good], 1, 2) + p_all[good][:, None, :])[..., 2]
+    flat = np.max(np.abs(heights), axis=1) <= height_m
     return flat | (np.nan_to_num(fz_n) > force_n)
 
 

@@ -23,7 +23,9 @@ TEXT_MAX_LEN = 200      # longer strings (the URDF on /robot_description) are no
 
 
 class Table:
-    """Columns of one topic; rows padded with NaN (numbers) / '' (text) where a field is absent."""
+    """Columns of one topic; rows padded with NaN (numbers) / '' (text) where a field is absent.
+    A column is a list of Python values (rows added one by one) or, for a topic decoded by
+    offsets (`fastcdr`), a numpy array (float64, int64 or bool) holding the same values."""
 
     def __init__(self, topic: str, msgtype: str):
         self.topic, self.msgtype = topic, msgtype
@@ -47,13 +49,22 @@ class Table:
         self.n += 1
         self._arrays = None
 
+    @classmethod
+    def from_columns(cls, topic: str, msgtype: str, n: int, num: dict, text: dict) -> "Table":
+        """A table of n rows from whole columns (num: arrays, text: lists of str)."""
+        t = cls(topic, msgtype)
+        t.n, t.num, t.text = n, num, text
+        return t
+
     def column(self, name: str) -> np.ndarray:
         """Numeric column as float64 (integer ns columns as int64)."""
         if self._arrays is None:
             self._arrays = {}
         if name not in self._arrays:
             vals = self.num[name]
-            if name.endswith("_ns"):
+            if isinstance(vals, np.ndarray):
+                arr = vals.astype(np.int64 if name.endswith("_ns") else float)
+            elif name.endswith("_ns"):
                 arr = np.array([(-1 if (isinstance(v, float) and math.isnan(v)) else v) for v in vals], dtype=np.int64)
             else:
                 arr = np.asarray(vals, dtype=float)
@@ -77,11 +88,40 @@ class Table:
     def write_csv(self, path: Path) -> None:
         names = ["bag_time_ns"] + [k for k in self.num if k != "bag_time_ns"]
         texts = list(self.text)
-        cols = [list(map(_cell, self.num[k])) for k in names] + [self.text[k] for k in texts]
+        cols = [_cells(self.num[k]) for k in names] + [self.text[k] for k in texts]
         with open(path, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(names + texts)
-            w.writerows(zip(*cols))
+            if len(cols) > 1 and not any(_needs_quotes(v) for k in texts for v in set(self.text[k])):
+                # nothing to quote: the rows csv.writer would write, joined directly (faster)
+                f.write("".join(map(_LINE.format, map(",".join, zip(*cols)))))
+            else:
+                w.writerows(zip(*cols))
+
+
+_LINE = "{}\r\n"          # csv.writer's (excel dialect) line terminator
+
+
+def _needs_quotes(v: str) -> bool:
+    return any(c in v for c in ',"\r\n') or v[:1].isspace() or v[-1:].isspace()
+
+
+def _cells(vals) -> list[str]:
+    """CSV texts of a column, as `_cell` writes them (numpy columns: the same text)."""
+    if not isinstance(vals, np.ndarray):
+        return list(map(_cell, vals))
+    if vals.dtype.kind != "f":
+        return list(map(str, vals.tolist()))             # int: digits; bool: True/False
+    n = len(vals)
+    if n > 64 and not np.any((vals == 0) & np.signbit(vals)):     # (np.unique merges -0.0 and 0.0)
+        uniq, inv = np.unique(vals, return_inverse=True)
+        if len(uniq) <= n // 4:                                     # few distinct values: repr each once
+            texts = np.array(["" if u != u else repr(u) for u in uniq.tolist()], dtype=object)
+            return texts[inv.ravel()].tolist()
+    out = list(map(float.__repr__, vals.tolist()))
+    for i in np.flatnonzero(np.isnan(vals)).tolist():
+        out[i] = ""
+    return out
 
 
 def _cell(v) -> str:
@@ -202,29 +242,94 @@ def _compile(msg, prefix: str) -> list[tuple[int, str, str]]:
     return ops
 
 
-def read_tables(bag, topics=None, progress: bool | None = None) -> dict[str, Table]:
-    """Deserialise every message once; tqdm progress bar for long bags (> 20000 messages)
-    unless progress is False."""
+def read_tables(bag, topics=None, progress: bool | None = None, decode: str = "numpy") -> dict[str, Table]:
+    """Every message of the bag into column tables; tqdm progress bar for long bags (> 20000
+    messages) unless progress is False. decode='numpy' (default): topics of a fixed byte
+    layout are decoded by offsets over all their raw payloads at once (`fastcdr`), the others
+    deserialised message by message; decode='objects': every message deserialised (the
+    reference the numpy path is held to: same columns, values and types)."""
     from tqdm import tqdm
+    from .fastcdr import SPECIAL_TYPES
+    if decode not in ("numpy", "objects"):
+        raise ValueError(f"decode={decode!r}: numpy or objects")
     tables: dict[str, Table] = {t: Table(t, info.msgtype) for t, info in bag.topics.items()
                                 if topics is None or t in topics}
     total = sum(bag.topics[t].count for t in tables)
     show = progress if progress is not None else total > 20000
     latest_text: dict[str, str] = {}
+    columnar = {t: ([], []) for t, tab in tables.items()
+                if decode == "numpy" and tab.msgtype not in SPECIAL_TYPES}   # topic -> (bag times, payloads)
     with tqdm(total=total, unit="msg", desc="reading bag", disable=not show, mininterval=0.5) as bar:
-        for i, (topic, t_ns, msg) in enumerate(bag.messages(list(tables))):
-            nums: dict = {}
-            texts: dict = {}
-            flatten(msg, nums, texts)
-            if getattr(msg, "__msgtype__", "") == "std_msgs/msg/String" and len(msg.data) > TEXT_MAX_LEN:
-                latest_text[topic] = msg.data
-            tables[topic].add(t_ns, nums, texts)
+        for i, (topic, msgtype, t_ns, raw) in enumerate(bag.raw_messages(list(tables))):
+            col = columnar.get(topic)
+            if col is not None:
+                col[0].append(t_ns)
+                col[1].append(raw)
+            else:
+                msg = bag.deserialize(topic, msgtype, raw)
+                nums: dict = {}
+                texts: dict = {}
+                flatten(msg, nums, texts)
+                if msgtype == "std_msgs/msg/String" and len(msg.data) > TEXT_MAX_LEN:
+                    latest_text[topic] = msg.data
+                tables[topic].add(t_ns, nums, texts)
             if i % 2000 == 0:
                 bar.update(min(2000, total - bar.n) if i else 1)
         bar.update(total - bar.n)
+    for topic, (times, raws) in columnar.items():
+        if raws:
+            tables[topic] = _columnar_table(bag, tables[topic], times, raws)
     for topic, data in latest_text.items():
         tables[topic].long_text = data
     return tables
+
+
+def _row(table: Table, k: int) -> tuple[dict, dict]:
+    return ({key: (v[k].item() if isinstance(v, np.ndarray) else v[k]) for key, v in table.num.items()},
+            {key: v[k] for key, v in table.text.items()})
+
+
+def _same(a: dict, b: dict) -> bool:
+    """Equal keys in the same order, equal values of the same Python type (NaN equals NaN)."""
+    if list(a) != list(b):
+        return False
+    for k, x in a.items():
+        y = b[k]
+        if type(x) is not type(y) or not (x == y or (isinstance(x, float) and x != x and y != y)):
+            return False
+    return True
+
+
+def _columnar_table(bag, slow: Table, times: list, raws: list) -> Table:
+    """The topic's table decoded by offsets, checked against `flatten` on its first and last
+    message; per message (as read_tables(decode='objects')) if it cannot be or disagrees."""
+    from .fastcdr import NotFixed, decode, layout
+    topic, msgtype = slow.topic, slow.msgtype
+    first = bag.deserialize(topic, msgtype, raws[0])
+    try:
+        lay = layout(bag.typestore, msgtype, raws[0])
+        cols = decode(lay, raws)
+        num = {k: cols[k] for k in lay.keys}
+        num["bag_time_ns"] = np.asarray(times, dtype=np.int64)
+        fast = Table.from_columns(topic, msgtype, len(raws), num, {k: [v] * len(raws) for k, v in lay.texts})
+        for k, msg in ((0, first), (len(raws) - 1, bag.deserialize(topic, msgtype, raws[-1]))):
+            nums: dict = {}
+            texts: dict = {}
+            flatten(msg, nums, texts)
+            nums["bag_time_ns"] = times[k]
+            got_nums, got_texts = _row(fast, k)
+            if not (_same(nums, got_nums) and list(texts.items()) == list(got_texts.items())):
+                raise NotFixed("offset decoding disagrees with the deserialiser")
+        fast.decoded_by = "numpy"
+        return fast
+    except NotFixed:
+        for t_ns, raw in zip(times, raws):
+            nums: dict = {}
+            texts: dict = {}
+            flatten(bag.deserialize(topic, msgtype, raw), nums, texts)
+            slow.add(t_ns, nums, texts)
+        slow.decoded_by = "objects"
+        return slow
 
 
 def export_csv(tables: dict[str, Table], out_dir: Path) -> dict[str, str]:

@@ -41,9 +41,9 @@ def recompute_torques(robot: PinocchioRobot, dt_s: float, q: np.ndarray, qd: np.
     n = len(q)
     qd = np.where(np.isfinite(qd), qd, derivative(q, dt_s))
     qdd = derivative(qd, dt_s)
-    qconf = np.array([robot.configuration(pelvis_pos[k], pelvis_quat[k], q[k])
-                      if np.all(np.isfinite(pelvis_quat[k])) and np.any(pelvis_quat[k]) else
-                      np.full(robot.pm.nq, np.nan) for k in range(n)])
+    has_quat = np.all(np.isfinite(pelvis_quat), axis=1) & np.any(pelvis_quat != 0, axis=1)
+    qconf = np.array([robot.configuration(pelvis_pos[k], pelvis_quat[k], q[k]) if has_quat[k] else
+                      np.full(robot.pm.nq, np.nan) for k in range(n)]).reshape(n, robot.pm.nq)
     good = np.all(np.isfinite(qconf), axis=1)
     vb = np.full((n, 6), np.nan)
     if good.any():
@@ -53,14 +53,12 @@ def recompute_torques(robot: PinocchioRobot, dt_s: float, q: np.ndarray, qd: np.
         ab[good] = derivative(vb[good], dt_s)
     tau = np.full((n, q.shape[1]), np.nan)
     residual = np.full((n, 6), np.nan)
-    for k in range(n):
-        w = {leg: sole_wrenches[leg][k] for leg in LEGS if np.all(np.isfinite(sole_wrenches[leg][k]))}
-        if not good[k] or not np.all(np.isfinite(ab[k])) or len(w) < len(LEGS):
-            continue
-        v = np.concatenate([vb[k], qd[k]])
-        a = np.concatenate([ab[k], qdd[k]])
-        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(a))):
-            continue
-        full = robot.rnea(qconf[k], v, a, w)
+    wrench_ok = np.all([np.all(np.isfinite(sole_wrenches[leg]), axis=1) for leg in LEGS], axis=0)
+    v_all = np.concatenate([vb, qd], axis=1)
+    a_all = np.concatenate([ab, qdd], axis=1)
+    run = good & wrench_ok & np.all(np.isfinite(v_all), axis=1) & np.all(np.isfinite(a_all), axis=1)
+    for k in np.flatnonzero(run).tolist():
+        w = {leg: sole_wrenches[leg][k] for leg in LEGS}
+        full = robot.rnea(qconf[k], v_all[k], a_all[k], w)
         tau[k], residual[k] = full[6:], full[:6]
     return tau, residual
