@@ -418,18 +418,28 @@ def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, c
     return summary
 
 
+CHILD_TIMEOUT_S = 300.0
+
+
 def _in_child(fn, *args):
     """Run fn(*args) in a forked process (writing files while the parent goes on); returns a
-    function that waits for it: True if it succeeded. None where fork is unavailable."""
+    function that waits for it: True if it succeeded (False: the caller does the work itself).
+    None where fork is unavailable or not safe (other threads running in this process, e.g.
+    inside archie_walk: a lock one of them holds would stay locked in the child)."""
     import multiprocessing
     import os
-    if not hasattr(os, "fork"):
+    import threading
+    if not hasattr(os, "fork") or threading.active_count() > 1:
         return None
     proc = multiprocessing.get_context("fork").Process(target=fn, args=args, daemon=True)
     proc.start()
 
     def wait() -> bool:
-        proc.join()
+        proc.join(CHILD_TIMEOUT_S)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
+            return False
         return proc.exitcode == 0
     return wait
 
