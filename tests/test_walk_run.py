@@ -39,3 +39,26 @@ def test_children_and_their_threads_run_with_the_chosen_policy(tmp_path, name):
         assert os.sched_getscheduler(proc.pid) == sched_policy(name)
     finally:
         procs.stop_all()
+
+
+def test_stop_together_signals_all_at_once_and_waits_for_each(tmp_path):
+    """Each child takes 0.5 s to end after SIGINT: stopped together, three take ~0.5 s, not 1.5 s."""
+    code = ("import signal, sys, time\n"
+            "def h(*_):\n    time.sleep(0.5); sys.exit(0)\n"
+            "signal.signal(signal.SIGINT, h); print('up', flush=True)\nwhile True: time.sleep(0.05)\n")
+    procs = Processes(dict(os.environ), tmp_path)
+    try:
+        for n in ("a", "b", "c"):
+            procs.start_cmd(n, [sys.executable, "-c", code])
+        for n in ("a", "b", "c"):
+            for _ in range(200):
+                if (tmp_path / f"{n}.log").read_text().strip():
+                    break
+                time.sleep(0.05)
+        t = time.monotonic()
+        codes = procs.stop_together(["a", "b", "c"])
+        assert codes == {"a": 0, "b": 0, "c": 0}
+        assert time.monotonic() - t < 1.2
+        assert procs.procs == {}
+    finally:
+        procs.stop_all()

@@ -7,6 +7,10 @@ The walk command compares these live numbers with the analysis of the bag.
     python -m archie_bringup.walk_monitor --ready FILE --out FILE --wait [pub:]TOPIC=N [...]
 
 `TOPIC=N` waits for N subscribers of TOPIC, `pub:TOPIC=N` for N publishers.
+
+The monitor is the walk's start gate: it subscribes to /sim/status only once every wait holds
+(and writes the ready file then), and the simulator, started at the same time as every other
+node, waits for that subscription (its start_status_subscribers) before tick 0.
 """
 from __future__ import annotations
 
@@ -29,13 +33,16 @@ class WalkMonitor(Node):
         self.deadline = time.monotonic() + timeout_s
         self.status: dict[str, str] = {}
         self.counts = {topics.SIM_STATUS.name: 0}
-        subscription_for(self, topics.SIM_STATUS, self._status)
-        self._timer = self.create_timer(0.05, self._check_graph)
+        self._sub_status = None
+        self._timer = self.create_timer(0.02, self._check_graph)
+        self._check_graph()
 
     def _check_graph(self):
         missing = {t: n for t, n in self.wait.items()
                    if (self.count_publishers(t[4:]) if t.startswith("pub:") else self.count_subscribers(t)) < n}
         if not missing:
+            # the gate opens: the simulator's tick 0 waits for this subscription to match
+            self._sub_status = subscription_for(self, topics.SIM_STATUS, self._status)
             self.ready.write_text("ready\n")
             self._timer.cancel()
         elif time.monotonic() > self.deadline:

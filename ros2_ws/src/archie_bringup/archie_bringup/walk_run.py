@@ -9,9 +9,11 @@ closes the bag, analyses it and writes a run folder:
     runs/<stamp>/summary.json    distance, fell, worst ZMP margin, peak torques, real-time factor
     runs/<stamp>/summary.md
 
-Supervision (archie_bringup.supervisor): every node process is watched every 0.1 s (exit, and
+Every node process starts at once; tick 0 waits for matched endpoints and the live monitor's
+discovery of every node (docs/bringup.md, start-up and shutdown).
+Supervision (archie_bringup.supervisor): every node process is watched every 0.05 s (exit, and
 a stopped or zombie process); a node that dies or stalls is named on stderr, the others are
-stopped in order (simulator, gait, torque, other nodes, monitor, recorder last so the bag
+stopped (simulator, then the other nodes and the monitor together, recorder last so the bag
 closes) and the summary says why. The node processes get the parent-death signal SIGKILL
 (prctl), so none outlives archie_walk, even after SIGKILL of it; SIGINT, SIGTERM and SIGHUP
 stop the nodes in the same order and write the summary. ROS_DOMAIN_ID: --domain-id, else an
@@ -36,6 +38,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from datetime import datetime
 from pathlib import Path
@@ -127,6 +130,17 @@ FASTDDS_LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
         <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
       </defaultUnicastLocatorList>
       <builtin>
+        <discovery_config>
+          <!-- every node starts at once (archie_walk): a participant announces itself for 2 s
+               (20 x 0.1 s, default 5 x 0.1 s), so one whose sockets were not yet open at the
+               others' first announcements is found without waiting for the 3 s lease
+               announcement; then every 1 s -->
+          <initialAnnouncements>
+            <count>20</count>
+            <period><sec>0</sec><nanosec>100000000</nanosec></period>
+          </initialAnnouncements>
+          <leaseAnnouncement><sec>1</sec><nanosec>0</nanosec></leaseAnnouncement>
+        </discovery_config>
         <initialPeersList>
           <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
         </initialPeersList>
@@ -136,6 +150,15 @@ FASTDDS_LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
       </builtin>
     </rtps>
   </participant>
+  <!-- reliable writers send a heartbeat every 0.1 s (default 3 s): the readers' acknowledgement
+       of the last samples comes within 0.1 s, so the simulator's wait for its final messages to
+       be acknowledged (wait_for_all_acked at the end of the run) ends at once instead of after
+       its 2 s limit, and a reader that fell behind is told of what it missed sooner -->
+  <publisher profile_name="archie_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </publisher>
 </profiles>
 """
 
@@ -261,6 +284,26 @@ class Processes:
         log.close()
         return proc.returncode
 
+    def stop_together(self, names, timeout: float = 20.0) -> dict[str, int | None]:
+        """SIGINT to every process of `names` at once, then wait for all of them (together at
+        most `timeout` s; SIGKILL to the process group of any still running): the nodes' own
+        shutdowns (rclpy, DDS participant) overlap instead of adding up."""
+        taken = [(n, *self.procs.pop(n)) for n in list(names) if n in self.procs]
+        for _, proc, _ in taken:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout
+        codes = {}
+        for name, proc, log in taken:
+            try:
+                proc.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(5)
+            log.close()
+            codes[name] = proc.returncode
+        return codes
+
     def cpu_seconds(self) -> dict[str, float]:
         """CPU time (user + system, s) used so far by each running process (Linux /proc;
         empty elsewhere)."""
@@ -279,19 +322,18 @@ class Processes:
             self.stop(name)
 
 
-def _wait_ready(ready: Path, monitor: subprocess.Popen, timeout: float) -> None:
-    """Wait for the monitor to see every node subscribed (DDS discovery done)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if ready.exists():
-            text = ready.read_text().strip()
-            if text == "ready":
-                return
+def _is_ready(ready: Path, monitor: subprocess.Popen) -> bool:
+    """True once the monitor saw every node's endpoints (DDS discovery done; its ready file);
+    RuntimeError if it gave up (its --timeout) or exited first."""
+    if ready.exists():
+        text = ready.read_text().strip()
+        if text == "ready":
+            return True
+        if text:
             raise RuntimeError(f"nodes did not come up: {text}")
-        if monitor.poll() is not None:
-            raise RuntimeError(f"the live monitor exited with {monitor.returncode}")
-        time.sleep(0.05)
-    raise RuntimeError("nodes did not come up in time")
+    if monitor.poll() is not None:
+        raise RuntimeError(f"the live monitor exited with {monitor.returncode}")
+    return False
 
 
 SIM_EXIT_MEANING = {0: "run finished", 2: "bad parameters", 3: "the robot fell",
@@ -333,10 +375,21 @@ def monitor_waits() -> list[str]:
     N subscribers, or with pub: N publishers). The gait plans in its constructor and can come
     up last."""
     # /joint_states and the pelvis odometry: the recorder and archie_state_publisher; /tf: the recorder
-    subs = {topics.JOINT_STATES: 2, topics.GAIT_REFERENCE: 2, topics.JOINT_COMMAND: 1,
-            topics.SIM_PELVIS_ODOMETRY: 2, topics.SIM_STATUS: 2, topics.TF: 1}
-    pubs = {topics.GAIT_REFERENCE: 1, topics.JOINT_COMMAND: 1, topics.TF: 1}
+    # The simulator starts together with the other nodes and checks its own endpoints matched
+    # (sim_node start_*); these are the others: /archie/joint_command's readers are the
+    # simulator and the recorder; /sim/status: the recorder (the monitor subscribes once all
+    # this holds, which opens the simulator's start gate); the torque node's /dynamics/*: the recorder.
+    subs = {topics.JOINT_STATES: 2, topics.GAIT_REFERENCE: 2, topics.JOINT_COMMAND: 2,
+            topics.SIM_PELVIS_ODOMETRY: 2, topics.SIM_STATUS: 1, topics.TF: 1,
+            topics.DYNAMICS_ZMP: 1, topics.DYNAMICS_ADMISSIBILITY: 1,
+            **{topics.DYNAMICS_FOOT_WRENCH[leg]: 1 for leg in topics.DYNAMICS_FOOT_WRENCH}}
+    pubs = {topics.GAIT_REFERENCE: 1, topics.JOINT_COMMAND: 1, topics.TF: 1, topics.DYNAMICS_ZMP: 1}
     return [f"{t.name}={n}" for t, n in subs.items()] + [f"pub:{t.name}={n}" for t, n in pubs.items()]
+
+
+# wall s between the simulator's start condition and tick 0 in lockstep (was 0.5 when the
+# simulator was started after the other nodes' discovery)
+LOCKSTEP_START_GRACE_S = 0.0
 
 
 def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path) -> dict[str, dict]:
@@ -348,8 +401,11 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
             "time_mode": a.time_mode, "gui": bool(a.gui), "duration_s": float(plan_duration_s + 1.0),
             "control_rate_hz": a.control_rate_hz,
             # realtime does not wait for commands: give DDS discovery of the new participant
-            # (about 2.5 s seen here) time before tick 0, or the first seconds run on held commands
-            "start_grace_s": 0.5 if a.time_mode == "lockstep" else 5.0,
+            # (about 2.5 s seen here) time before tick 0, or the first seconds run on held commands.
+            # Lockstep needs no grace: tick 0 waits for matched endpoints (below, and the live
+            # monitor's subscription, which it makes once every node's endpoints are discovered),
+            # the gait's first reference for its matched readers, and a late tick is re-sent
+            "start_grace_s": LOCKSTEP_START_GRACE_S if a.time_mode == "lockstep" else 5.0,
             # the recorder has matched every measurement topic before tick 0 (discovery can take
             # longer than start_grace_s on a loaded machine)
             "start_subscribers": 1, "start_wait_s": 60.0,
@@ -363,9 +419,10 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
         "gait": {"gait_node": {"ros__parameters": {
             **sim_time, "autostart": True, "step_lengths_m": [float(x) for x in lengths],
             "lookahead_ticks": int(a.lookahead_ticks),
-            # the recorder matched on every reference topic before the first reference (the bag
-            # must hold every tick)
-            "start_subscribers": 1 if a.time_mode == "lockstep" else 0,
+            # the recorder and the torque node matched on the reference topic before the first
+            # reference (the bag must hold every tick; a reference the torque node missed would
+            # cost a lockstep retry)
+            "start_subscribers": 2 if a.time_mode == "lockstep" else 0,
             "control_rate_hz": a.control_rate_hz}}},
         "torque": {"torque_node": {"ros__parameters": dict(sim_time)}},
         "recorder": {"recorder_node": {"ros__parameters": {
@@ -376,7 +433,21 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float, bag_dir: Path
     }
 
 
+def _preimport_analysis() -> threading.Thread:
+    """Import the bag analysis (scipy & co., about 1 s) in a thread while the nodes stop (after
+    the simulator's end: no per-tick message is then at stake), so the summary waits less."""
+    def work():
+        try:
+            import archie_analysis.core  # noqa: F401
+        except Exception:  # noqa: BLE001 - the summary imports it again and reports the error
+            pass
+    t = threading.Thread(target=work, name="preimport-analysis", daemon=True)
+    t.start()
+    return t
+
+
 def main(argv=None) -> int:
+    t_main = time.monotonic()
     a = parse_args(argv)
     from archie_description import load_model
     from archie_gait import GaitParams, plan_walk
@@ -449,7 +520,18 @@ def main(argv=None) -> int:
     failure, failure_code = None, None  # why the run failed (one line) and the exit status
     supervisor = Supervisor(period_s=0.1)
     _install_signal_handlers()
+    timeline: dict[str, float] = {}  # wall s since archie_walk started: where the run's time goes
+
+    def mark(event: str) -> None:
+        timeline[event] = round(time.monotonic() - t_main, 3)
     try:
+        # Every node at once, the simulator first (the slowest to come up: pybullet). Tick 0
+        # waits for matched endpoints (sim_node start_*), the gait's first reference for its
+        # matched readers, and the simulator's start for the live monitor, which subscribes to
+        # /sim/status only once it has discovered every node's endpoints (monitor_waits).
+        t0 = time.monotonic()
+        mark("start")
+        sim = procs.start("sim", "sim_node", files["sim"])
         procs.start("recorder", "recorder_node", files["recorder"])
         procs.start("torque", "torque_node", files["torque"])
         procs.start("gait", "gait_node", files["gait"])
@@ -462,24 +544,33 @@ def main(argv=None) -> int:
             sys.executable, "-m", "archie_bringup.walk_monitor", "--ready", str(run / "logs" / "ready"),
             "--out", str(live_path), "--timeout", "60", "--wait",
             *monitor_waits()])
-        _wait_ready(run / "logs" / "ready", monitor, 90.0)
-        t0 = time.monotonic()
-        cpu_start = procs.cpu_seconds()
-        sim = procs.start("sim", "sim_node", files["sim"])
-        cpu_now = dict(cpu_start)
+        mark("nodes_started")
         for name, (proc, _) in procs.procs.items():
             meanings = RECORDER_EXIT_MEANING if name == "recorder" else None
             supervisor.watch(name, proc, may_exit=name == "sim", exit_meanings=meanings)
+        cpu_start: dict[str, float] = {}
+        cpu_now: dict[str, float] = {}
         last_cpu = [0.0]
 
-        def sample_cpu():  # sampled: a process's last value is <= 0.25 s old
+        def on_tick():  # the start gate, then CPU sampled: a process's last value is <= 0.25 s old
+            if "ready" not in timeline:
+                if _is_ready(run / "logs" / "ready", monitor):
+                    mark("ready")
+                    supervisor.period_s = 0.05
+                    cpu_start.update(procs.cpu_seconds())
+                    cpu_now.update(cpu_start)
+                return
             if time.monotonic() - last_cpu[0] >= 0.25:
                 cpu_now.update(procs.cpu_seconds())
                 last_cpu[0] = time.monotonic()
-        fault = supervisor.wait(lambda: sim.poll() is not None, a.timeout, on_tick=sample_cpu)
+        # start-up is bounded by the monitor's --timeout (60 s); --timeout is for the walk
+        supervisor.period_s = 0.02
+        fault = supervisor.wait(lambda: sim.poll() is not None, a.timeout + 90.0, on_tick=on_tick)
         sim_code = sim.poll()
+        mark("sim_end")
+        _preimport_analysis()  # while the nodes stop
         if fault is not None:
-            failure = f"{fault.reason} at {time.monotonic() - t0:.1f} s into the walk"
+            failure = f"{fault.reason} at {time.monotonic() - t0:.1f} s after the nodes were started"
             failure_code = EXIT_NODE_DIED if fault.kind == "died" else EXIT_NODE_STALLED
             print(f"[archie_walk] FAULT: {failure}; stopping the other nodes", file=sys.stderr, flush=True)
         elif sim_code is None:
@@ -493,13 +584,13 @@ def main(argv=None) -> int:
         print(f"[archie_walk] {failure}: stopping the nodes", file=sys.stderr, flush=True)
     finally:
         try:
-            # in order: the simulator, then the controllers, the monitor, the recorder last
-            # (so it drains and closes the bag)
+            # the simulator first; then every other node and the monitor at once (SIGINT to all,
+            # their shutdowns overlap); the recorder last, so it drains and closes the bag
             procs.stop("sim")
-            for name in [n for n in procs.procs if n not in ("monitor", "recorder")]:
-                procs.stop(name)
-            procs.stop("monitor")
+            procs.stop_together([n for n in procs.procs if n != "recorder"])
+            mark("nodes_stopped")
             recorder_code = procs.stop("recorder")
+            mark("recorder_stopped")
             procs.stop_all()
         except _Interrupted:  # a signal during the stop: finish stopping, without waiting
             for proc, _ in procs.procs.values():
@@ -507,7 +598,7 @@ def main(argv=None) -> int:
             recorder_code = None
     try:
         return _conclude(a, run, bag_dir, live_path, procs, sim_code, recorder_code, wall, cpu_walk, failure,
-                         failure_code, planned_distance, min_distance, lengths)
+                         failure_code, planned_distance, min_distance, lengths, timeline=timeline, mark=mark)
     except _Interrupted as exc:
         return 128 + exc.signum
 
@@ -521,8 +612,11 @@ def _failure_summary(run: Path, reason: str, extra: dict) -> None:
 
 
 def _conclude(a, run, bag_dir, live_path, procs, sim_code, recorder_code, wall, cpu_walk, failure, failure_code,
-              planned_distance, min_distance, lengths) -> int:
-    """After the nodes stopped: the summary (with the failure's reason) and the exit status."""
+              planned_distance, min_distance, lengths, timeline=None, mark=None) -> int:
+    """After the nodes stopped: the summary (with the failure's reason) and the exit status.
+    timeline: wall s since archie_walk started of each start-up and shutdown event (`mark`)."""
+    timeline = {} if timeline is None else timeline
+    mark = mark or (lambda _event: None)
     live = json.loads(live_path.read_text()) if live_path.exists() else None
     sim_reason = ((live or {}).get("status") or {}).get("exit_reason") or ""
     if failure is None and sim_code not in (0, None):
@@ -558,6 +652,7 @@ def _conclude(a, run, bag_dir, live_path, procs, sim_code, recorder_code, wall, 
     # CPU seconds per process from the simulator's start to its end (the sim's own includes
     # its start-up): where the pipeline's time goes, beside the real-time factor
     summary["cpu_s_during_walk"] = cpu_walk
+    mark("bag_analysed")
     summary.update({"planned_distance_m": planned_distance, "min_distance_m": min_distance,
                     "sim_exit_code": sim_code, "time_mode": a.time_mode,
                     "sched": a.sched if not procs.sched_refused else f"{a.sched} (refused: {', '.join(procs.sched_refused)})",
@@ -586,6 +681,11 @@ def _conclude(a, run, bag_dir, live_path, procs, sim_code, recorder_code, wall, 
         print(f"[archie_walk] FAILED: {failure}", file=sys.stderr, flush=True)
     if not a.no_video:
         summary["video"] = _render_video(bag_dir, run / "video", a.video_interval)
+        mark("video")
+    # tick 0 (about): the simulator's end minus its stepping time (summary wall_time_s)
+    if summary.get("wall_time_s") and "sim_end" in timeline:
+        timeline["first_tick"] = round(timeline["sim_end"] - summary["wall_time_s"], 3)
+    summary["timeline_s"] = dict(sorted(timeline.items(), key=lambda kv: kv[1]))
     (run / "summary.json").write_text(json.dumps(summary, indent=2))
     (run / "summary.md").write_text(format_summary_md(summary))
     print(format_summary_md(summary))
