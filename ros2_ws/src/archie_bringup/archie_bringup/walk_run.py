@@ -443,7 +443,11 @@ def _preimport_analysis() -> threading.Thread:
             pass
     t = threading.Thread(target=work, name="preimport-analysis", daemon=True)
     t.start()
+    _PREIMPORT.append(t)
     return t
+
+
+_PREIMPORT: list[threading.Thread] = []  # joined before the analysis (it forks only with no other thread)
 
 
 def main(argv=None) -> int:
@@ -642,6 +646,8 @@ def _conclude(a, run, bag_dir, live_path, procs, sim_code, recorder_code, wall, 
         return failure_code if failure_code not in (None, EXIT_WALK_FAILED) else EXIT_PIPELINE_FAILED
 
     from archie_bags.reader import BagError
+    for t in _PREIMPORT:
+        t.join(60.0)
     try:
         summary = run_summary(bag_dir, run / "analysis", analysis=not a.no_analysis, wall_time_s=wall)
     except BagError as exc:
