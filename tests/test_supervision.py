@@ -115,6 +115,28 @@ def test_kill_9_of_a_node_is_named_within_1_s_and_the_walk_stops_cleanly(tmp_pat
         walk.stop()
 
 
+def test_a_node_stopped_longer_than_the_stall_timeout_ends_the_walk(tmp_path):
+    walk = Walk(tmp_path, "--stall-timeout", "1.5")
+    try:
+        pids = walk.wait_walking()
+        t_stop = time.monotonic()
+        os.kill(pids["torque_node"], signal.SIGSTOP)
+        walk.proc.wait(60)
+        walk._t.join(5)
+        err = "\n".join(ln for _, ln in walk.lines)
+        warned = [t for t, ln in walk.lines if "WARNING" in ln and f"(pid {pids['torque_node']}) is stopped" in ln]
+        assert warned and warned[0] - t_stop < 1.0, err
+        assert walk.proc.returncode == 5, err
+        summary = json.loads((walk.out / "summary.json").read_text())
+        assert "torque" in summary["failure_reason"] and "stalled" in summary["failure_reason"]
+        for name, pid in pids.items():
+            assert not _alive(pid), f"{name} (pid {pid}) outlived the walk"
+    finally:
+        for pid in _children(walk.proc.pid) if walk.proc.poll() is None else ():
+            os.kill(pid, signal.SIGCONT)
+        walk.stop()
+
+
 def test_sigkill_of_archie_walk_leaves_no_node_and_sockets_are_on_loopback(tmp_path):
     walk = Walk(tmp_path, "--steps", "2")
     try:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import ctypes
 import os
 import signal
+import sys
 import subprocess
 import time
 from dataclasses import dataclass
@@ -59,10 +60,16 @@ class Supervisor:
     """Watch named processes: `watch(name, proc, may_exit=False)`, then `check()` (returns the
     first Fault or None) or `wait(until, timeout)`."""
 
-    def __init__(self, period_s: float = 0.1):
+    def __init__(self, period_s: float = 0.1, stall_timeout_s: float = 5.0, log=None):
+        """stall_timeout_s: a process stopped (SIGSTOP, a debugger) is named at once through `log`
+        and is a fault only when it stays stopped this long (a short stop is a hiccup the
+        pipeline rides out: reliable streams catch up from the writers' history)."""
         self.period_s = period_s
+        self.stall_timeout_s = float(stall_timeout_s)
+        self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
         self.procs: dict[str, tuple[subprocess.Popen, bool]] = {}
         self.meanings: dict[str, dict[int, str]] = {}
+        self.stopped_since: dict[str, float] = {}
         self.fault: Fault | None = None
 
     def watch(self, name: str, proc: subprocess.Popen, may_exit: bool = False,
@@ -93,8 +100,17 @@ class Supervisor:
                 self.fault = Fault("died", name, f"{name} (pid {proc.pid}) {how}", now)
                 return self.fault
             if state in ("T", "t"):
-                self.fault = Fault("stalled", name, f"{name} (pid {proc.pid}) stalled: process stopped (state {state})", now)
-                return self.fault
+                since = self.stopped_since.setdefault(name, now)
+                if since == now:
+                    self.log(f"[archie_walk] WARNING: {name} (pid {proc.pid}) is stopped (state {state}); "
+                             f"a fault if it stays stopped {self.stall_timeout_s:g} s")
+                if now - since >= self.stall_timeout_s:
+                    self.fault = Fault("stalled", name, f"{name} (pid {proc.pid}) stalled: process stopped "
+                                       f"(state {state}) for {now - since:.1f} s", now)
+                    return self.fault
+            elif name in self.stopped_since:
+                self.log(f"[archie_walk] {name} (pid {proc.pid}) runs again after "
+                         f"{now - self.stopped_since.pop(name):.1f} s stopped")
         return None
 
     def wait(self, done, timeout_s: float, on_tick=None) -> Fault | None:

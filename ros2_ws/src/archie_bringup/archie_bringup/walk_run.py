@@ -189,6 +189,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--min-distance", type=float, default=None, help="success threshold in m (default: planned distance - 0.05)")
     p.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit of the walk in s")
     p.add_argument("--no-analysis", action="store_true", help="skip the figures (summary still written)")
+    p.add_argument("--stall-timeout", type=float, default=5.0, metavar="S",
+                   help="a node process stopped (SIGSTOP, a debugger) this long in wall seconds ends the walk (exit 5); "
+                        "a shorter stop is named on stderr and ridden out")
     p.add_argument("--sim-params", type=Path, default=None, metavar="FILE",
                    help="YAML mapping of further sim_node parameters (pushes, terrain, model mismatch: docs/sim.md), "
                         "merged over the walk's own")
@@ -210,6 +213,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         a.lookahead_ticks = 3 if a.time_mode == "lockstep" else 0
     if not 0 <= a.lookahead_ticks <= 10:
         p.error("--lookahead-ticks must be in 0..10")
+    if not 0.1 <= a.stall_timeout <= 600:
+        p.error("--stall-timeout must be in [0.1, 600] s")
     if a.sched == "auto":
         # a lockstep run is a throughput job: measured 10-20 % faster under SCHED_BATCH (README)
         a.sched = "batch" if a.time_mode == "lockstep" else "other"
@@ -522,7 +527,7 @@ def main(argv=None) -> int:
     wall = 0.0
     cpu_walk: dict[str, float] = {}
     failure, failure_code = None, None  # why the run failed (one line) and the exit status
-    supervisor = Supervisor(period_s=0.1)
+    supervisor = Supervisor(period_s=0.1, stall_timeout_s=a.stall_timeout)
     _install_signal_handlers()
     timeline: dict[str, float] = {}  # wall s since archie_walk started: where the run's time goes
 
