@@ -425,11 +425,14 @@ def _in_child(fn, *args):
     """Run fn(*args) in a forked process (writing files while the parent goes on); returns a
     function that waits for it: True if it succeeded (False: the caller does the work itself).
     None where fork is unavailable or not safe (other threads running in this process, e.g.
-    inside archie_walk: a lock one of them holds would stay locked in the child)."""
+    inside archie_walk: a lock one of them holds would stay locked in the child; tqdm's
+    monitor thread excepted)."""
     import multiprocessing
     import os
     import threading
-    if not hasattr(os, "fork") or threading.active_count() > 1:
+    others = [t for t in threading.enumerate()          # tqdm's monitor thread only sleeps and polls its bars
+              if t is not threading.current_thread() and type(t).__name__ != "TMonitor"]
+    if not hasattr(os, "fork") or others:
         return None
     proc = multiprocessing.get_context("fork").Process(target=fn, args=args, daemon=True)
     proc.start()
