@@ -14,7 +14,8 @@ PACKAGES = sorted(p.parent.name for p in SRC.glob("*/setup.py"))
 # Python module -> rosdep key (ROS packages have their own name).
 ROSDEP = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy",
           "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "pybullet": "python3-pybullet",
-          "rosbags": "python3-rosbags", "pinocchio": "pinocchio", "mcap": "python3-mcap"}
+          "rosbags": "python3-rosbags", "pinocchio": "pinocchio", "mcap": "python3-mcap",
+          "ruamel": "python3-ruamel.yaml"}
 
 
 def imported_modules(pkg: str) -> set[str]:

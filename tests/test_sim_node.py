@@ -365,3 +365,35 @@ def test_start_waits_for_every_clock_or_status_subscriber_matched(param):
         cmd.close()
         if late is not None:
             late.close()
+
+
+@pytest.mark.timeout(90)
+def test_realtime_command_loss_goes_to_the_safe_hold_and_a_command_ends_it():
+    """Realtime: one command, then none: the loss is warned after 3 ticks, after command_timeout_s
+    (0.1 s = 20 ticks) the servos hold the last commanded position with no feedforward; a new
+    command ends the hold (docs/sim.md)."""
+    domain = next_domain_id()
+    cmd = Commander(domain, answer=False)
+    try:
+        with NodeProcess("sim_node", sim_args(time_mode="realtime", duration_s=1.0, start_grace_s=0.2),
+                         env=ros_env(domain)) as sim:
+            wait_for(lambda: len(cmd.clock_ns) > 0, 30.0, "the first /clock")
+            cmd.pub.publish(cmd.command(0))
+            wait_for(lambda: "safe hold:" in sim.log(), 10.0, "the safe hold")
+            with cmd.lock:
+                t_back = cmd.clock_ns[-1] + 5_000_000
+            cmd.pub.publish(cmd.command(t_back))
+            wait_for(lambda: "safe hold ended" in sim.log(), 10.0, "the end of the safe hold")
+            assert sim.proc.wait(timeout=40) == 0, sim.log()
+            wait_for(lambda: cmd.final_status() is not None, 5.0, "final /sim/status")
+            status = cmd.final_status()
+            ticks = int(status["ticks"])
+            assert status["commands_applied"] == "2"
+            assert status["command_stream_losses"] == "2"   # after each of the two commands
+            # held from 20 ticks after each command until the next (the ticks before the first
+            # command and the second command's latency are not held)
+            assert ticks // 2 <= int(status["safe_hold_ticks"]) <= ticks - 2 * 20, status
+            log = sim.log()
+            assert log.count("command stream lost") == 2 and log.count("safe hold:") == 2
+    finally:
+        cmd.close()

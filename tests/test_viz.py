@@ -124,14 +124,15 @@ def test_foxglove_bridge_forwards_tf_joint_states_and_description(tmp_path):
     procs = [NodeProcess("archie_foxglove_bridge", ["--ros-args", "-p", f"port:={port}"], env=env, log_dir=tmp_path),
              NodeProcess("archie_state_publisher", [], env=env, log_dir=tmp_path)]
     try:
-        procs.append(NodeProcess("sim_node", SIM_REALTIME + ["-p", "duration_s:=8.0"], env=env, log_dir=tmp_path))
+        # long enough to outlast slow discovery on a loaded machine; stopped as soon as the client has all
+        procs.append(NodeProcess("sim_node", SIM_REALTIME + ["-p", "duration_s:=60.0"], env=env, log_dir=tmp_path))
 
         def listening():
             with socket.socket() as s:
                 return s.connect_ex(("127.0.0.1", port)) == 0
         wait_for(listening, 15, "the bridge's WebSocket server")
         wanted = {"/tf", "/joint_states", "/robot_description", "/tf_static"}
-        got = asyncio.run(_foxglove_client(port, wanted, timeout=20))
+        got = asyncio.run(_foxglove_client(port, wanted, timeout=45))
     finally:
         for p in procs:
             p.stop()
