@@ -27,7 +27,7 @@ def main(argv=None) -> None:
     p.add_argument("--no-csv", action="store_true", help="skip the CSV export")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
-                   help="progress bar (auto: on bags over 20000 messages)")
+                   help="progress bar (auto: on a terminal, for bags over 20000 messages)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     a = p.parse_args(argv)
     if not 0.0 <= a.margin_bound < 1.0:

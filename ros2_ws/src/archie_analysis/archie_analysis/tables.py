@@ -10,6 +10,8 @@ Every table has `bag_time_ns` (the receive time the recorder stored).
 """
 from __future__ import annotations
 
+import sys
+
 import csv
 import math
 from dataclasses import fields, is_dataclass
@@ -255,7 +257,7 @@ def read_tables(bag, topics=None, progress: bool | None = None, decode: str = "n
     tables: dict[str, Table] = {t: Table(t, info.msgtype) for t, info in bag.topics.items()
                                 if topics is None or t in topics}
     total = sum(bag.topics[t].count for t in tables)
-    show = progress if progress is not None else total > 20000
+    show = progress if progress is not None else (total > 20000 and sys.stderr.isatty())  # bars on a terminal only
     latest_text: dict[str, str] = {}
     columnar = {t: ([], []) for t, tab in tables.items()
                 if decode == "numpy" and tab.msgtype not in SPECIAL_TYPES}   # topic -> (bag times, payloads)

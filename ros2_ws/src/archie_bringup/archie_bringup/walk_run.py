@@ -1,6 +1,6 @@
 """`archie_walk`: the main job. Starts the hardware stand-in, the gait node, the torque node
 and the recorder as separate processes talking over DDS on localhost, walks the robot,
-closes the bag, analyses it and writes a run folder:
+closes the bag, analyses it, renders a video and writes a run folder:
 
     runs/<stamp>/bag/            rosbag2 (mcap by default)
     runs/<stamp>/params/         the parameter files each node was started with
@@ -8,11 +8,12 @@ closes the bag, analyses it and writes a run folder:
     runs/<stamp>/analysis/       figures, CSVs, report.md, summary.json (archie_analyze)
     runs/<stamp>/summary.json    distance, fell, worst ZMP margin, peak torques, real-time factor
     runs/<stamp>/summary.md
+    runs/<stamp>/video.gif       the walk rendered from the bag (archie_video; --no-video skips it)
 
 Every node process starts at once; tick 0 waits for matched endpoints and the live monitor's
 discovery of every node (docs/bringup.md, start-up and shutdown).
-Supervision (archie_bringup.supervisor): every node process is watched every 0.05 s (exit, and
-a stopped or zombie process); a node that dies or stalls is named on stderr, the others are
+Supervision (archie_bringup.supervisor): every node process is watched every 0.1 s (exit, and a
+stopped process: named at once, a fault after --stall-timeout); a node that dies or stalls is named on stderr, the others are
 stopped (simulator, then the other nodes and the monitor together, recorder last so the bag
 closes) and the summary says why. The node processes get the parent-death signal SIGKILL
 (prctl), so none outlives archie_walk, even after SIGKILL of it; SIGINT, SIGTERM and SIGHUP
@@ -167,9 +168,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="archie_walk", description=__doc__, epilog=EXIT_CODES_TEXT,
                                 formatter_class=_HelpFormatter)
     p.add_argument("--steps", type=int, default=2,
-                   help="number of forward steps before the closing step (default 2, the paper's example)")
+                   help="number of forward steps before the closing step (the paper's example: 2)")
     p.add_argument("--step-length", type=float, nargs="+", default=[0.30],
-                   help="step length(s) in m: one value for all steps or one per step (default 0.30)")
+                   help="step length(s) in m: one value for all steps or one per step")
     p.add_argument("--time-mode", choices=("lockstep", "realtime"), default="lockstep",
                    help="lockstep: the simulator steps when the tick's command arrived (reproducible); "
                         "realtime: wall-clock paced")
@@ -196,10 +197,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="YAML mapping of further sim_node parameters (pushes, terrain, model mismatch: docs/sim.md), "
                         "merged over the walk's own")
     p.add_argument("--no-video", action="store_true", help="skip the run's video (video.gif/.mp4 from the bag)")
-    p.add_argument("--video-interval", type=float, default=0.1, help="sim time between video frames in s (default 0.1)")
+    p.add_argument("--video-interval", type=float, default=0.1, help="sim time between video frames in s")
     p.add_argument("--foxglove", action="store_true",
                    help="start archie_foxglove_bridge: a live view for Foxglove at ws://127.0.0.1:PORT")
-    p.add_argument("--foxglove-port", type=int, default=8765, help="the bridge's WebSocket port (default 8765)")
+    p.add_argument("--foxglove-port", type=int, default=8765, help="the bridge's WebSocket port")
     a = p.parse_args(argv)
     if a.steps < 1:
         p.error("--steps must be at least 1")
