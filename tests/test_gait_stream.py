@@ -81,3 +81,19 @@ def test_resend_repeats_the_emitted_ticks_of_a_retried_clock(plan):
     assert [r.tick for r in s.resend(12 * DT, 2)] == [12]  # never beyond what was emitted
     assert s.resend(13 * DT, 2) == []
     assert [r.tick for r in s.on_time_ahead(11 * DT, 2)] == [13]  # resend did not move the stream
+
+
+def test_a_clock_far_ahead_restarts_at_the_reached_tick_with_bounded_work(plan):
+    """A /clock 1e6 s ahead (a bad message) must not make the gait emit every tick in between."""
+    from archie_gait.stream import ReferenceStream
+    dt = 5_000_000
+    s = ReferenceStream(plan, dt)
+    s.request_start()
+    assert [r.tick for r in s.on_time_ahead(0, 3)] == [0, 1, 2, 3]
+    refs = s.on_time_ahead(10**15, 3)
+    assert [r.tick for r in refs] == [10**15 // dt + i for i in range(4)]
+    assert s.skipped_ticks == 10**15 // dt - 4
+    # ordinary catch-up below the bound still emits every tick
+    s2 = ReferenceStream(plan, dt)
+    s2.on_time_ahead(0, 3)
+    assert [r.tick for r in s2.on_time_ahead(100 * dt, 3)] == list(range(4, 104)) and s2.skipped_ticks == 0

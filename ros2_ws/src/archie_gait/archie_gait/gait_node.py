@@ -195,7 +195,13 @@ def _make_node():
             self._on_time(now_ns)
 
         def _on_time(self, now_ns: int):
-            for ref in self.stream.on_time_ahead(now_ns, self.lookahead_ticks):
+            skipped = self.stream.skipped_ticks
+            refs = self.stream.on_time_ahead(now_ns, self.lookahead_ticks)
+            if self.stream.skipped_ticks != skipped:
+                self.get_logger().warning(
+                    f"clock jumped to {now_ns * 1e-9:.3f} s, {self.stream.skipped_ticks - skipped} ticks past the last "
+                    "reference: continuing from the reached tick (the ticks in between are not sent)")
+            for ref in refs:
                 self._publish_reference(ref)
 
         def _publish_reference(self, ref):

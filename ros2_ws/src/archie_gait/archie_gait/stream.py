@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 STANDING, WALKING, DONE = "standing", "walking", "done"
+# A clock more than this ahead of the last emitted tick restarts the stream at the reached tick.
+MAX_CATCHUP_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,8 @@ class ReferenceStream:
         self.start_tick: int | None = None
         self.start_requested = False
         self.last_tick: int | None = None
+        self.max_catchup_ticks = max(1, int(MAX_CATCHUP_S * 1e9) // self.dt_ns)
+        self.skipped_ticks = 0  # ticks never emitted because the clock jumped past them
 
     def tick_of(self, now_ns: int) -> int:
         """Latest tick reached at ROS time now_ns (tick k is reached at k * dt)."""
@@ -81,6 +85,11 @@ class ReferenceStream:
             return [] if ref is None else [ref]
         tick = self.tick_of(now_ns)
         if self.last_tick is not None and tick < self.last_tick - lookahead_ticks:
+            self.last_tick = tick - 1
+        if self.last_tick is not None and tick - self.last_tick > self.max_catchup_ticks:
+            # a clock far ahead of the last tick (a jump, or a bad /clock): start from the reached
+            # tick instead of emitting every tick in between (bounded work per clock message)
+            self.skipped_ticks += tick - self.last_tick - 1
             self.last_tick = tick - 1
         first = tick if self.last_tick is None else self.last_tick + 1
         out = []
