@@ -111,10 +111,10 @@ def test_feedforward_is_compared_with_the_effort_that_answers_it(tmp_path, walk)
 
 
 def test_vectorised_hulls_are_convex_hulls():
-    """hulls_ccw (all ticks at once) and hull_ccw (lists) give archie_dynamics' convex_hull:
+    """hulls_ccw (all ticks at once) gives archie_dynamics' convex_hull of each tick:
     the same vertices in the same order, for generic feet and for the degenerate cases handed
     to the monotone chain (feet side by side at equal x, repeated corners, collinear points)."""
-    from archie_analysis.core import hull_ccw, hulls_ccw
+    from archie_analysis.core import hulls_ccw
     from archie_dynamics.admissibility import convex_hull, sole_corners
     rng = np.random.default_rng(7)
     n = 400
@@ -143,7 +143,6 @@ def test_vectorised_hulls_are_convex_hulls():
             ref = convex_hull(pts[r])
             assert counts[r] == len(ref), r
             assert np.array_equal(verts[r, :counts[r]], ref), r
-            assert np.array_equal(np.array(hull_ccw([tuple(p) for p in pts[r].tolist()])), ref), r
 
 
 def test_thinning_keeps_every_extreme_and_every_gap():
@@ -237,3 +236,26 @@ def test_csv_float_texts_are_repr():
     if _arrow() is None:
         pytest.skip("pyarrow not installed: the repr path only")
     assert float_texts(vals) == want
+
+
+def test_savgol_derivative_is_scipys_bit_for_bit():
+    """savgol.savgol_derivative (numpy) gives scipy.signal.savgol_filter(deriv=1, axis=0,
+    mode='interp') to the bit: windows 3-7, 1-D and 2-D, the tick of the bags and steps whose
+    coefficients take ndimage's antisymmetric loop (1 s, 10 s), NaN inside; NaN in an edge
+    window raises as scipy does."""
+    from scipy.signal import savgol_filter
+    from archie_analysis.savgol import savgol_derivative
+    rng = np.random.default_rng(3)
+    for delta in (0.005, 0.005000000000000001, 0.001, 1.0, 10.0):
+        for trial in range(30):
+            n = int(rng.integers(3, 300))
+            win = min(7, n if n % 2 else n - 1)
+            x = rng.normal(size=(n,) if trial % 3 == 0 else (n, int(rng.integers(1, 11)))) * 10 ** rng.uniform(-3, 3)
+            if trial % 5 == 0 and n > 20:
+                x[10] = np.nan
+            ref = savgol_filter(x, win, min(3, win - 1), deriv=1, delta=delta, axis=0, mode="interp")
+            assert np.array_equal(savgol_derivative(x, win, min(3, win - 1), delta), ref, equal_nan=True), (delta, n)
+    x = np.ones((10, 2))
+    x[0, 0] = np.nan
+    with pytest.raises(ValueError):
+        savgol_derivative(x, 7, 3, 0.005)

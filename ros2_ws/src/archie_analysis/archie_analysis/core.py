@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from archie_bags.reader import BagError, open_bag
-from archie_dynamics.admissibility import sole_corners
+from archie_dynamics.admissibility import convex_hull, sole_corners
 from archie_interfaces.topics import SUITE_TOPICS
 from archie_interfaces.vocabulary import PHASES
 from . import estimator as est_mod
@@ -293,17 +293,18 @@ def support_margins(sole_pose: dict, in_contact: dict, zmp: dict, length_m: floa
     return margin, polygons
 
 
-HULL_TOLERANCE = 1e-9     # m^2 (times max(1, |coordinate|)^2): orientation tests closer to 0 go to hull_ccw
+HULL_TOLERANCE = 1e-9     # m^2 (times max(1, |coordinate|)^2): orientation tests closer to 0 go to convex_hull
 
 
 def hulls_ccw(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """hull_ccw of each row of pts (R, K, 2, rounded to 15 decimals), vectorised: (vertices
-    (R, K, 2) counter-clockwise from the lexicographically smallest, padded with vertex 0;
-    counts (R,)). In general position the monotone chain's vertices are the points with an
-    edge to another point that has every other point strictly on its left, in that order:
-    found with every orientation determinant at once. A row where one of them is within
-    HULL_TOLERANCE of zero (collinear or repeated corners, e.g. two feet side by side at equal
-    x) is handed to hull_ccw itself, so the result is hull_ccw's for every row."""
+    """archie_dynamics.admissibility.convex_hull of each row of pts (R, K, 2, m, rounded to 15
+    decimals as convex_hull rounds them), vectorised: (vertices (R, K, 2) counter-clockwise
+    from the lexicographically smallest, padded with vertex 0; counts (R,)). In general
+    position the monotone chain's vertices are the points with an edge to another point that
+    has every other point strictly on its left, in that order: found with every orientation
+    determinant at once. A row where one of them is within HULL_TOLERANCE of zero (collinear
+    or repeated corners, e.g. two feet side by side at equal x) is handed to convex_hull
+    itself, so the result is convex_hull's for every row."""
     R, K, _ = pts.shape
     d = pts[:, None, :, :] - pts[:, :, None, :]                     # d[r, i, j] = p_j - p_i
     det = d[:, :, :, None, 0] * d[:, :, None, :, 1] - d[:, :, :, None, 1] * d[:, :, None, :, 0]   # [r, i, j, k]
@@ -323,32 +324,11 @@ def hulls_ccw(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     closed = succ[r, idx[r, np.maximum(count - 1, 0)]] == start
     verts = pts[r[:, None], idx]
     for i in np.flatnonzero(near | ~closed | (count < 3)).tolist():
-        hull = hull_ccw([tuple(p) for p in pts[i].tolist()])
+        hull = convex_hull(pts[i])
         count[i] = len(hull)
         verts[i, :len(hull)] = hull
         verts[i, len(hull):] = hull[0]
     return verts, count
-
-
-def hull_ccw(points: list) -> list:
-    """archie_dynamics.admissibility.convex_hull on a list of (x, y) tuples already rounded to
-    15 decimals, returning the vertices as a list of tuples: the same monotone chain, the same
-    floating-point operations, the same vertices in the same order, without the numpy
-    round trips per call (the analysis calls it once per tick)."""
-    pts = sorted(points)
-    if len(pts) <= 2:
-        return pts
-
-    def half(seq):
-        out = []
-        for pt in seq:
-            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (pt[1] - out[-2][1])
-                                     - (out[-1][1] - out[-2][1]) * (pt[0] - out[-2][0])) <= 0:
-                out.pop()
-            out.append(pt)
-        return out
-    lower, upper = half(pts), half(reversed(pts))
-    return lower[:-1] + upper[:-1]
 
 
 def _per_joint(names, values) -> dict:

@@ -1,13 +1,13 @@
 """Joint torques recomputed with Pinocchio from the measured states (the paper's Fig. 6-7
 'computed' curve): RNEA on the free-flyer model, pelvis from the measured odometry, joint
-q and qd measured, accelerations by differentiating (Savitzky-Golay derivative), the
+q and qd measured, accelerations by differentiating (Savitzky-Golay derivative: savgol), the
 measured ground wrenches /sim/*_foot_wrench as external forces on the ankle_roll joints."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from .kinematics import LEGS, PinocchioRobot
+from .savgol import savgol_derivative
 
 SAVGOL_WINDOW = 7      # samples (35 ms at 200 Hz)
 SAVGOL_ORDER = 3
@@ -20,7 +20,7 @@ def derivative(x: np.ndarray, dt_s: float) -> np.ndarray:
         return np.zeros_like(x)
     win = min(SAVGOL_WINDOW, n if n % 2 else n - 1)
     order = min(SAVGOL_ORDER, win - 1)
-    return savgol_filter(x, win, order, deriv=1, delta=dt_s, axis=0, mode="interp")
+    return savgol_derivative(np.asarray(x, dtype=float), win, order, dt_s)
 
 
 def base_tangent_velocity(robot: PinocchioRobot, qconf: np.ndarray, dt_s: float) -> np.ndarray:
