@@ -56,9 +56,9 @@ class BalanceController:
 
     def plan_soles(self, q_ref_rad, pelvis_in_world) -> dict:
         """leg -> the plan's sole origin in world (forward kinematics of the reference)."""
-        _, _, soles = self.estimator.kinematics(q_ref_rad, np.zeros(len(q_ref_rad)))
+        soles = self.estimator.sole_positions(q_ref_rad)
         pelvis = np.asarray(pelvis_in_world, dtype=float)
-        return {leg: pelvis[:3, :3] @ soles[leg][0] + pelvis[:3, 3] for leg in LEGS}
+        return {leg: pelvis[:3, :3] @ soles[leg] + pelvis[:3, 3] for leg in LEGS}
 
     def correct(self, ref, sensors: SensorReadings) -> tuple[np.ndarray, np.ndarray, Estimate, Correction]:
         """(q, qd) corrected for the plan's tick `ref` (a DecodedReference), the estimate and the

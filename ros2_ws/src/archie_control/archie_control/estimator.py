@@ -70,6 +70,7 @@ class StateEstimator:
                              f"< contact_on_n ({self.config.contact_on_n})")
         self.pm = build_pinocchio_model(model)
         self.data = self.pm.createData()
+        self.data_plan = self.pm.createData()  # the plan's soles (controller.plan_soles)
         self.sole_frame = {leg: self.pm.getFrameId(f"{leg}_sole") for leg in LEGS}
         # the IMU's mount: imu_link's rotation in the pelvis frame (identity if the model has no imu_link)
         self.imu_rot_in_pelvis = (self.pm.frames[self.pm.getFrameId("imu_link")].placement.rotation.copy()
@@ -101,18 +102,28 @@ class StateEstimator:
         return self.attitude
 
     def kinematics(self, q_rad, qd_rad_s):
-        """Pelvis-frame CoM, CoM velocity, sole poses and sole velocities of joint state (q, qd)."""
+        """Pelvis-frame CoM, CoM velocity, sole poses and sole velocities of joint state (q, qd):
+        one first-order forward kinematics with the CoM (pin.centerOfMass, no subtree CoMs) and the
+        placements of the two sole frames only."""
         self._conf[7:] = q_rad
         self._vel[6:] = qd_rad_s
-        pin.centerOfMass(self.pm, self.data, self._conf, self._vel, False)
-        pin.updateFramePlacements(self.pm, self.data)
-        com, vcom = self.data.com[0].copy(), self.data.vcom[0].copy()
+        pm, data = self.pm, self.data
+        pin.centerOfMass(pm, data, self._conf, self._vel, False)
+        com, vcom = data.com[0].copy(), data.vcom[0].copy()
         soles = {}
         for leg, fid in self.sole_frame.items():
-            oMf = self.data.oMf[fid]
-            v = pin.getFrameVelocity(self.pm, self.data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+            oMf = pin.updateFramePlacement(pm, data, fid)
+            v = pin.getFrameVelocity(pm, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
             soles[leg] = (oMf.translation.copy(), oMf.rotation.copy(), np.array(v))
         return com, vcom, soles
+
+    def sole_positions(self, q_rad) -> dict:
+        """leg -> sole origin in the pelvis frame at joint positions q (zero-order forward
+        kinematics, the two sole frames only; the same floats as `kinematics`)."""
+        self._conf[7:] = q_rad
+        pm, data = self.pm, self.data_plan
+        pin.forwardKinematics(pm, data, self._conf)
+        return {leg: pin.updateFramePlacement(pm, data, fid).translation.copy() for leg, fid in self.sole_frame.items()}
 
     def _contacts(self, fz: dict) -> None:
         c = self.config
@@ -125,50 +136,68 @@ class StateEstimator:
     def update(self, time_ns: int, q_rad, qd_rad_s, pelvis_rot_in_world, gyro_in_pelvis_rad_s,
                ankle_wrench: dict) -> Estimate:
         """One tick. ankle_wrench: leg -> (Fx, Fy, Fz, Mx, My, Mz) of the ground on the foot at the
-        sole origin, sole frame (the F/T sensor's reading moved there)."""
+        sole origin, sole frame (the F/T sensor's reading moved there). The 3-vector arithmetic is in
+        plain floats (numpy's per-call cost is most of it for 3 elements), each rotation product a
+        numpy matmul as the formulas of the module docstring write it."""
         gyro = np.asarray(gyro_in_pelvis_rad_s, dtype=float)
         dt = 0.0 if self.last_ns is None else (time_ns - self.last_ns) * 1e-9
         self.last_ns = time_ns
         R = self._fuse_attitude(np.asarray(pelvis_rot_in_world, dtype=float), gyro, dt)
-        omega = R @ gyro
+        omega = (R @ gyro).tolist()
         com_p, vcom_p, soles = self.kinematics(q_rad, qd_rad_s)
         fz = {leg: float(ankle_wrench[leg][2]) for leg in LEGS}
         self._contacts(fz)
         contacts = [leg for leg in LEGS if self.contact[leg]]
+        rs = {leg: R @ soles[leg][0] for leg in LEGS}  # sole origin - pelvis, world axes
         if self.pelvis_pos is None:  # first tick: from the given anchors
             known = [leg for leg in LEGS if leg in self.anchor]
             if not known:
                 raise ValueError("state estimator: no sole anchor at the first tick (call reset with the soles)")
-            self.pelvis_pos = np.mean([self.anchor[leg] - R @ soles[leg][0] for leg in known], axis=0)
+            self.pelvis_pos = np.mean([self.anchor[leg] - rs[leg] for leg in known], axis=0)
+        pelvis = self.pelvis_pos.tolist()
         for leg in LEGS:
             if self.contact[leg] and leg not in self.anchor:  # touchdown: anchor where the foot is now
-                self.anchor[leg] = self.pelvis_pos + R @ soles[leg][0]
+                self.anchor[leg] = self.pelvis_pos + rs[leg]
             elif not self.contact[leg]:
                 self.anchor.pop(leg, None)
-        com_w_rel = R @ com_p
+        cw = (R @ com_p).tolist()          # CoM - pelvis, world axes
+        rv = (R @ vcom_p).tolist()
+        wx = _cross(omega, cw)
         if contacts:
-            w = np.array([max(fz[leg], 1e-3) for leg in contacts])
-            w /= w.sum()
-            pos = sum(wi * (self.anchor[leg] - R @ soles[leg][0]) for wi, leg in zip(w, contacts))
-            vcom = sum(wi * (np.cross(omega, com_w_rel - R @ soles[leg][0]) + R @ (vcom_p - soles[leg][2]))
-                       for wi, leg in zip(w, contacts))
-            self.pelvis_vel = vcom - np.cross(omega, com_w_rel) - R @ vcom_p
-            self.pelvis_pos = pos
+            fw = [max(fz[leg], 1e-3) for leg in contacts]
+            total = sum(fw)
+            pos, vcom = [0, 0, 0], [0, 0, 0]
+            for f, leg in zip(fw, contacts):
+                w = f / total
+                a, r = self.anchor[leg].tolist(), rs[leg].tolist()
+                rel = _cross(omega, [cw[i] - r[i] for i in range(3)])
+                dv = (R @ (vcom_p - soles[leg][2])).tolist()
+                pos = [pos[i] + w * (a[i] - r[i]) for i in range(3)]
+                vcom = [vcom[i] + w * (rel[i] + dv[i]) for i in range(3)]
+            pvel = [vcom[i] - wx[i] - rv[i] for i in range(3)]
+            pelvis = pos
         else:  # flight (or a fall): ballistic pelvis, no odometry
-            self.pelvis_pos = self.pelvis_pos + self.pelvis_vel * dt
-            vcom = self.pelvis_vel + np.cross(omega, com_w_rel) + R @ vcom_p
-        sole_pos = {leg: self.pelvis_pos + R @ soles[leg][0] for leg in LEGS}
+            pvel = self.pelvis_vel.tolist()
+            pelvis = [pelvis[i] + pvel[i] * dt for i in range(3)]
+            vcom = [pvel[i] + wx[i] + rv[i] for i in range(3)]
+        self.pelvis_pos, self.pelvis_vel = np.array(pelvis), np.array(pvel)
+        sole_pos = {leg: self.pelvis_pos + rs[leg] for leg in LEGS}
         sole_rot = {leg: R @ soles[leg][1] for leg in LEGS}
         zmp = measured_zmp_in_world_m(ankle_wrench, sole_pos, sole_rot, self.config.contact_off_n)
-        com = self.pelvis_pos + com_w_rel
-        ground_z = (np.mean([sole_pos[leg][2] for leg in contacts]) if contacts
-                    else min(sole_pos[leg][2] for leg in LEGS))
-        height = max(float(com[2] - ground_z), 1e-3)
+        com = [pelvis[i] + cw[i] for i in range(3)]
+        ground_z = (sum(float(sole_pos[leg][2]) for leg in contacts) / len(contacts) if contacts
+                    else min(float(sole_pos[leg][2]) for leg in LEGS))
+        height = max(com[2] - ground_z, 1e-3)
         omega0 = math.sqrt(self.gravity / height)
-        dcm = com + vcom / omega0
+        dcm = [com[i] + vcom[i] / omega0 for i in range(3)]
         wrenches = {leg: np.asarray(ankle_wrench[leg], dtype=float) for leg in LEGS}
-        return Estimate(time_ns, self.pelvis_pos.copy(), R.copy(), np.asarray(gyro_in_pelvis_rad_s, float).copy(),
-                        self.pelvis_vel.copy(), com, vcom, dcm, omega0, dict(self.contact), fz, wrenches, sole_pos, sole_rot, zmp)
+        return Estimate(time_ns, self.pelvis_pos.copy(), R.copy(), gyro.copy(), self.pelvis_vel.copy(), np.array(com),
+                        np.array(vcom), np.array(dcm), omega0, dict(self.contact), fz, wrenches, sole_pos, sole_rot, zmp)
+
+
+def _cross(a, b) -> list:
+    """a x b of two float 3-sequences (the products and differences of np.cross)."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 def measured_zmp_in_world_m(ankle_wrench: dict, sole_pos: dict, sole_rot: dict, min_normal_force_n: float) -> np.ndarray:
