@@ -64,6 +64,11 @@ SPEC = (
 )
 
 
+def control_dt_s(rate_hz: float) -> float:
+    """The control period (s) of control_rate_hz: whole nanoseconds, as the ticks' stamps."""
+    return round(1e9 / float(rate_hz)) * 1e-9
+
+
 def gait_params_from(values: dict, model) -> GaitParams:
     """Validated GaitParams from node parameter values (SPEC's rules, then the plan's
     model-dependent ones: archie_gait.params.validate); ValueError naming the parameter."""
@@ -77,7 +82,7 @@ def gait_params_from(values: dict, model) -> GaitParams:
     kw = {p.name: values[p.name] for p in SPEC
           if p.name not in ("control_rate_hz", "autostart", "lookahead_ticks", "start_subscribers", "step_lengths_m",
                           "n_steps", "step_length_m")}
-    params = GaitParams(step_lengths_m=lengths, control_dt_s=round(1e9 / float(rate)) * 1e-9, **kw)
+    params = GaitParams(step_lengths_m=lengths, control_dt_s=control_dt_s(rate), **kw)
     try:
         validate(params, model)
     except ValueError as exc:
@@ -105,13 +110,10 @@ def _make_node():
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
 
-    from archie_description.model import load_model
     from archie_interfaces.parameters import declare
     from archie_interfaces.ros_common import MatchWatch, publisher_for, subscription_for
     from archie_interfaces.stamps import from_time_msg
 
-    from .leg_kinematics import IKError
-    from .planner import plan_walk
     from .stream import ReferenceStream
 
 
@@ -119,35 +121,32 @@ def _make_node():
         def __init__(self):
             super().__init__(NODE_NAME)
             values = declare(self, SPEC)
-            model = load_model()
-            try:
-                params = gait_params_from(values, model)
-                try:
-                    self.plan = plan_walk(model, params)
-                except IKError as exc:
-                    raise _renamed(exc, values["n_steps"]) from None
-            except ValueError as exc:
-                self.get_logger().fatal(f"refusing to start: {exc}")
-                raise SystemExit(2) from None
-            dt_ns = int(round(params.control_dt_s * 1e9))
-            self.stream = ReferenceStream(self.plan, dt_ns)
+            # The publishers and the service first, the plan after (scipy's import and the plan:
+            # 0.5-1 s): their discovery and matching with the other nodes, in Fast DDS's own
+            # threads, go on while the walk is planned. The /clock subscription last: the
+            # simulator's start gate counts it, so tick 0 still comes only once the plan is made
+            # (no /clock queued meanwhile, no lockstep retry). No callback runs before the
+            # constructor has returned.
+            dt_ns = int(round(control_dt_s(values["control_rate_hz"]) * 1e9))
             self.lookahead_ticks = int(values["lookahead_ticks"])
-            self.joint_names = list(model.joint_names)
             self.pub_ref = publisher_for(self, topics.GAIT_REFERENCE)
             self.pub_state = self.create_publisher(String, topics.GAIT_WALK_STATE.name, topics.GAIT_WALK_STATE.publisher_qos())
-            self.cdr = _reference_templates(self.joint_names)
             self.create_service(Trigger, topics.GAIT_START.name, self._on_start)
             self._tick_pubs = [self.pub_ref]
             self.match_watch = MatchWatch(self, self._tick_pubs)
             self.state = None
-            self._publish_state("standing")
-            if values["autostart"]:
-                self.stream.request_start()
             self.start_subscribers = int(values["start_subscribers"])
             self._matched, self._waiting_logged = self.start_subscribers == 0, False
             self.sim_time = bool(self.get_parameter("use_sim_time").value)
             self._last_clock_ns = None
             self.resent = 0
+            self.plan = self._plan(values)
+            self.stream = ReferenceStream(self.plan, dt_ns)
+            self.joint_names = list(self.plan.joint_names)
+            self.cdr = _reference_templates(self.joint_names)
+            self._publish_state("standing")
+            if values["autostart"]:
+                self.stream.request_start()
             if self.sim_time:
                 subscription_for(self, topics.CLOCK, self._on_clock)
             else:
@@ -156,6 +155,24 @@ def _make_node():
                 f"planned {len(self.plan.footsteps) - 1} steps + closing step, {self.plan.duration_s:.2f} s at "
                 f"{1e9 / dt_ns:.1f} Hz ({'sim' if self.sim_time else 'wall'} time); "
                 f"{'autostart' if values['autostart'] else 'waiting for ' + topics.GAIT_START.name}")
+
+        def _plan(self, values: dict):
+            """The WalkPlan of the parameter values; a refusal (a bad parameter, an
+            unreachable step) is logged and ends the node with exit status 2."""
+            from archie_description.model import load_model
+
+            from .leg_kinematics import IKError
+            from .planner import plan_walk
+            model = load_model()
+            try:
+                params = gait_params_from(values, model)
+                try:
+                    return plan_walk(model, params)
+                except IKError as exc:
+                    raise _renamed(exc, values["n_steps"]) from None
+            except ValueError as exc:
+                self.get_logger().fatal(f"refusing to start: {exc}")
+                raise SystemExit(2) from None
 
         def _on_start(self, request, response):
             response.success, response.message = self.stream.request_start()
