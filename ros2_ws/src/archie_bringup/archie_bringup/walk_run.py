@@ -604,16 +604,17 @@ def planned_duration_s(lengths, control_rate_hz: float) -> float:
     """The walk's duration (sim s) from the gait's timeline of footsteps and phases only
     (archie_gait.footsteps: what plan_walk's duration_s is), without the plan's preview control
     and IK (0.7 s): the gait node plans the walk itself and refuses an unreachable step (its
-    exit 2, reported as the walk that cannot be planned). ValueError names a bad parameter."""
+    exit 2, reported as the walk that cannot be planned). ValueError names a bad parameter.
+    The timeline's ticks do not depend on where the ZMP starts: a zero start instead of the
+    standing CoM (Pinocchio, 0.15-0.3 s on the way to the simulator's start)."""
     from archie_description import load_model
-    from archie_description.summary import standing_com_in_world_m
     from archie_gait.footsteps import build_timeline
     from archie_gait.params import GaitParams, validate
 
     model = load_model()
     params = GaitParams(step_lengths_m=tuple(float(x) for x in lengths), control_dt_s=1.0 / control_rate_hz)
     validate(params, model)
-    segments, _ = build_timeline(model, params, standing_com_in_world_m(model)[:2])
+    segments, _ = build_timeline(model, params, (0.0, 0.0))
     return segments[-1].end_tick * params.control_dt_s
 
 
