@@ -229,3 +229,22 @@ def test_serialize_gives_equal_bytes_for_equal_messages_and_decodes():
     back = deserialize_message(a, DiagnosticArray)
     assert back == msg("0.1")
     assert cdr.serialize(msg("0.12")) != a
+
+
+def test_msg_store_defines_types_as_jazzy():
+    """archie_interfaces.msg_store (the store the templates serialize with: the types in use,
+    parsed from the installed .msg files) defines every type as rosbags' ROS2_JAZZY store does,
+    so the CDR bytes are the same (an empty message too: rosidl's one-byte member)."""
+    from archie_interfaces import msg_store
+    checked = 0
+    for typename in sorted(STORE.fielddefs):
+        try:
+            defs = msg_store.definitions(typename)
+        except FileNotFoundError:  # its message package is not installed here
+            continue
+        for name, (consts, fields) in defs.items():
+            assert (list(consts), list(fields)) == tuple(list(x) for x in STORE.fielddefs[name][:2]), name
+        checked += 1
+    assert checked >= 100
+    for typename in ("sensor_msgs/msg/JointState", "archie_msgs/msg/GaitReference", "rosgraph_msgs/msg/Clock"):
+        assert typename in msg_store.typestore_with(typename).types

@@ -8,7 +8,8 @@ the float64 fields by sentinel values. A tick's message is then a copy of those 
 the stamp and the floats written in place (`encode`), and `Publisher.publish(bytes)` sends
 it as it is. The bytes decode (rclpy and rosbags, tests) to the message rclpy would publish.
 
-The prototype is serialized with rosbags, whose CDR is the one rmw_fastrtps writes:
+The prototype is serialized with rosbags (a store of the types in use: archie_interfaces.msg_store),
+whose CDR is the one rmw_fastrtps writes:
 `rclpy.serialization.serialize_message` aligns an empty float64 sequence to 8 bytes, which
 neither the rmw nor rosbags does (a bag of such bytes does not decode).
 """
@@ -20,6 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .msg_store import typestore_with
 from .stamps import split_ns
 
 # Sentinels: values that cannot occur by chance in the rest of a small message.
@@ -39,24 +41,12 @@ def _set(obj, path: str, value) -> None:
     setattr(_get(obj, head) if head else obj, last, value)
 
 
-def _typestore():
-    from rosbags.typesys import Stores, get_typestore
-    global _STORE
-    if _STORE is None:
-        from .gait_reference import register_archie_types
-        _STORE = register_archie_types(get_typestore(Stores.ROS2_JAZZY))
-    return _STORE
-
-
-_STORE = None
-
-
 def _to_rosbags(msg):
     """rclpy message -> (rosbags message, 'pkg/msg/Name'), field by field."""
     pkg, kind = type(msg).__module__.split(".")[:2]
     typename = f"{pkg}/{kind}/{type(msg).__name__}"
     fields = {name: _value(getattr(msg, name)) for name in msg.get_fields_and_field_types()}
-    return _typestore().types[typename](**fields), typename
+    return typestore_with(typename).types[typename](**fields), typename
 
 
 def _value(v):
@@ -78,7 +68,7 @@ def serialize(msg) -> bytes:
     so equal messages give equal bytes (rclpy's own serialization leaves stale bytes in the
     padding of variable-length messages such as DiagnosticArray)."""
     ros_msg, typename = _to_rosbags(msg)
-    return bytes(_typestore().serialize_cdr(ros_msg, typename))
+    return bytes(typestore_with(typename).serialize_cdr(ros_msg, typename))
 
 
 def _find_once(data: bytes, pattern: bytes, what: str) -> int:
@@ -114,7 +104,7 @@ class CdrTemplate:
             stamp = _get(msg, stamp_field)
             stamp.sec, stamp.nanosec = _SEC, _NANOSEC
         ros_msg, typename = _to_rosbags(msg)
-        data = bytes(_typestore().serialize_cdr(ros_msg, typename))
+        data = bytes(typestore_with(typename).serialize_cdr(ros_msg, typename))
         if data[:2] != b"\x00\x01":
             raise ValueError("cdr template: expected little-endian CDR (encapsulation 0x0001)")
         self.size_values = len(sentinels)

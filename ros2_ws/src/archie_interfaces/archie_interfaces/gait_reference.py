@@ -9,14 +9,12 @@ reorders a received message into plain values.
 """
 from __future__ import annotations
 
-import os
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from archie_description.frames import pose_to_matrix
 
+from .msg_store import msg_file
 from .plausibility import (MAX_POSITION_M, PELVIS_MAX_ACCELERATION, PELVIS_MAX_VELOCITY, InputError, JointBounds,
                            check_range, check_stamp)
 from .vocabulary import PHASES, WORLD_FRAME
@@ -28,35 +26,9 @@ ARCHIE_TYPES = (GAIT_REFERENCE_TYPE, BALANCE_STATE_TYPE)  # every message type o
 PHASE_CODE = {p: i for i, p in enumerate(PHASES)}
 
 
-def _msg_file(package: str, name: str) -> Path:
-    """The installed share/<package>/msg/<name>.msg (ament index, else the prefix of the
-    Python environment the message package is installed in)."""
-    candidates = []
-    if os.environ.get("AMENT_PREFIX_PATH"):
-        try:
-            from ament_index_python.packages import get_package_share_directory
-            candidates.append(Path(get_package_share_directory(package)))
-        except (LookupError, OSError, ValueError):
-            pass
-    candidates.append(Path(sys.prefix) / "share" / package)
-    try:
-        import importlib.util
-        spec = importlib.util.find_spec(package)
-        if spec is not None and spec.origin:  # <prefix>/lib/pythonX.Y/site-packages/<package>/__init__.py
-            candidates.append(Path(spec.origin).resolve().parents[4] / "share" / package)
-    except (ImportError, IndexError, ValueError):
-        pass
-    for share in candidates:
-        path = share / "msg" / f"{name}.msg"
-        if path.is_file():
-            return path
-    raise FileNotFoundError(f"{package}/msg/{name}.msg not found (looked in {', '.join(map(str, candidates))}); "
-                            "build the interface packages with `bash scripts/build_interfaces.sh`")
-
-
 def gait_reference_msgdef() -> str:
     """The text of the installed GaitReference.msg."""
-    return _msg_file("archie_msgs", "GaitReference").read_text()
+    return msg_file("archie_msgs", "GaitReference").read_text()
 
 
 def register_archie_types(store):
@@ -66,7 +38,7 @@ def register_archie_types(store):
     for typename in ARCHIE_TYPES:
         if typename not in store.fielddefs:
             package, _, name = typename.split("/")
-            store.register(get_types_from_msg(_msg_file(package, name).read_text(), typename))
+            store.register(get_types_from_msg(msg_file(package, name).read_text(), typename))
     return store
 
 
