@@ -171,3 +171,27 @@ def test_require_names_missing_and_wrong_topics(tmp_path, walk):
         with pytest.raises(BagError, match=r"/joint_states has type sensor_msgs/msg/JointState, expected"):
             b.require({"/joint_states": "std_msgs/msg/String"})
         b.require({"/joint_states": SUITE_TOPICS["/joint_states"]})
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_raw_by_topic_is_raw_messages_per_topic(bags, storage, monkeypatch):
+    """raw_by_topic: each topic's bag times and CDR bytes in raw_messages' order, whether the
+    mcap file is read with numpy (mcap_columns) or, when it cannot be, through rosbags."""
+    import archie_bags.mcap_columns as mc
+    import archie_bags.reader as reader
+    with open_bag(bags[storage]) as b:
+        ref: dict = {}
+        for topic, _, t, raw in b.raw_messages():
+            ref.setdefault(topic, ([], []))
+            ref[topic][0].append(t)
+            ref[topic][1].append(raw)
+        assert b.raw_by_topic() == ref
+        assert b.raw_by_topic(["/sim/zmp", "/clock"]) == {t: ref[t] for t in ("/sim/zmp", "/clock")}
+        if storage == "mcap":
+            files = sorted(bags[storage].glob("*.mcap"))
+            assert mc.read_columns(files[0], set(ref)) == ref            # the numpy path itself
+
+            def unsupported(*_):
+                raise mc.Unsupported("test")
+            monkeypatch.setattr(reader, "read_columns", unsupported)
+            assert b.raw_by_topic() == ref

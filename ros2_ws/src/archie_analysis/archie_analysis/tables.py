@@ -322,24 +322,27 @@ def read_tables(bag, topics=None, progress: bool | None = None, decode: str = "n
     # each topic's first message checked against the deserialiser (False: per message after all)
     diag_ok: dict[str, bool] = {} if decode == "numpy" else {t: False for t in tables}
     with tqdm(total=total, unit="msg", desc="reading bag", disable=not show, mininterval=0.5) as bar:
-        for i, (topic, msgtype, t_ns, raw) in enumerate(bag.raw_messages(list(tables))):
-            col = columnar.get(topic)
-            if col is not None:
-                col[0].append(t_ns)
-                col[1].append(raw)
-            elif msgtype == DIAGNOSTIC_ARRAY and diag_ok.get(topic, True) and \
-                    (got := _diag_row(raw, bag, topic, msgtype, diag_ok)) is not None:
-                tables[topic].add(t_ns, *got)
-            else:
-                msg = bag.deserialize(topic, msgtype, raw)
-                nums: dict = {}
-                texts: dict = {}
-                flatten(msg, nums, texts)
-                if msgtype == "std_msgs/msg/String" and len(msg.data) > TEXT_MAX_LEN:
-                    latest_text[topic] = msg.data
-                tables[topic].add(t_ns, nums, texts)
-            if i % 2000 == 0:
-                bar.update(min(2000, total - bar.n) if i else 1)
+        for topic, (times, raws) in bag.raw_by_topic(list(tables)).items():
+            msgtype = tables[topic].msgtype
+            if topic in columnar:
+                columnar[topic] = (times, raws)
+                bar.update(len(raws))
+                continue
+            for i, (t_ns, raw) in enumerate(zip(times, raws)):
+                if msgtype == DIAGNOSTIC_ARRAY and diag_ok.get(topic, True) and \
+                        (got := _diag_row(raw, bag, topic, msgtype, diag_ok)) is not None:
+                    tables[topic].add(t_ns, *got)
+                else:
+                    msg = bag.deserialize(topic, msgtype, raw)
+                    nums: dict = {}
+                    texts: dict = {}
+                    flatten(msg, nums, texts)
+                    if msgtype == "std_msgs/msg/String" and len(msg.data) > TEXT_MAX_LEN:
+                        latest_text[topic] = msg.data
+                    tables[topic].add(t_ns, nums, texts)
+                if i % 2000 == 1999:
+                    bar.update(2000)
+            bar.update(len(raws) % 2000)
         bar.update(total - bar.n)
     for topic, (times, raws) in columnar.items():
         if raws:

@@ -17,6 +17,8 @@ from typing import Any, Iterable, Iterator
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from .mcap_columns import Unsupported, read_columns
+
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 EXIT_BAG_ERROR = 2
 
@@ -193,6 +195,33 @@ class Bag:
         if n != expected:
             raise BagError(f"bag {self.path} is truncated or corrupt: metadata lists {expected} messages, "
                            f"the storage file holds {n}; {repair_hint(self.path)}")
+
+    def raw_by_topic(self, topics: Iterable[str] | None = None) -> dict[str, tuple[list[int], list[bytes]]]:
+        """{topic: (bag times ns, CDR bytes)} of each topic (all: None) with messages, in the
+        order raw_messages gives them; the same BagErrors. An mcap bag of one uncompressed file
+        is read with numpy (mcap_columns), any other through raw_messages."""
+        wanted = [t for t in self.topics if topics is None or t in set(topics)]
+        conns = [c for c in self._reader.connections if c.topic in wanted]
+        files = _storage_files(self.path)
+        if (self.storage == "mcap" and len(files) == 1 and not getattr(self._reader, "compression_mode", "?")
+                and len(conns) == len({c.topic for c in conns})):
+            try:
+                got = read_columns(files[0], {c.topic for c in conns})
+            except Unsupported:
+                got = None
+            if got is not None:
+                expected = sum(c.msgcount for c in conns)
+                n = sum(len(times) for times, _ in got.values())
+                if n != expected:
+                    raise BagError(f"bag {self.path} is truncated or corrupt: metadata lists {expected} messages, "
+                                   f"the storage file holds {n}; {repair_hint(self.path)}")
+                return {t: got[t] for t in wanted if t in got and got[t][0]}
+        out: dict[str, tuple[list[int], list[bytes]]] = {}
+        for topic, _, t, raw in self.raw_messages(wanted):
+            times, raws = out.setdefault(topic, ([], []))
+            times.append(t)
+            raws.append(raw)
+        return {t: out[t] for t in wanted if t in out}
 
     def deserialize(self, topic: str, msgtype: str, raw: bytes) -> Any:
         if topic in self._unknown:
