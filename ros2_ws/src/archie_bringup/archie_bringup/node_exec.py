@@ -12,13 +12,17 @@ teardown of the node's modules (numpy, scipy, pinocchio, pybullet, rclpy), which
 per node after its main had returned (measured: torque 0.29 s, gait 0.34 s, state publisher
 0.20 s; 0.01-0.02 s with os._exit), on the 2 cores the other nodes' shutdowns and the walk's
 summary share. Anything else that ends the script (an exception, KeyboardInterrupt) takes the
-usual way out, traceback and all. archie_walk starts its nodes this way (docs/bringup.md).
+usual way out, traceback and all. Before the script runs, rosidl_generator_py is registered
+without its code generator (archie_bringup.lean_imports: 0.06-0.12 s per process). archie_walk
+starts its nodes this way (docs/bringup.md).
 """
 from __future__ import annotations
 
 import os
 import runpy
 import sys
+
+from archie_bringup.lean_imports import lean_rosidl_generator_py
 
 
 def exit_status(code) -> int:
@@ -38,6 +42,7 @@ def main() -> None:
         os._exit(2)
     script = sys.argv[1]
     sys.argv = sys.argv[1:]
+    lean_rosidl_generator_py()  # the message type support without the code generator's imports
     try:
         runpy.run_path(script, run_name="__main__")
         status = 0

@@ -170,6 +170,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
+    from archie_bringup.lean_imports import lean_rosidl_generator_py
+    lean_rosidl_generator_py()  # without the message code generator's imports (0.06-0.12 s)
     code = main()  # live.json is written (on_shutdown) and rclpy shut down by now
     sys.stdout.flush()
     sys.stderr.flush()
