@@ -19,7 +19,8 @@ from .chain import STANCES, build_chain
 from .contact import (split_double_support, split_double_support_one, wrench_to_parent, zmp_on_ground,
                       zmp_on_ground_one)
 from .newton_euler import backward, forward, ground_wrench_on_stance_sole
-from .recursion_scalar import ScalarChain, frame_arrays
+from .margin_one import double_support_margin_one
+from .recursion_scalar import ScalarChain
 
 PHASES = ("left_stance", "right_stance", "double_support")
 LEG_INDEX = {"left": 0, "right": 1}
@@ -105,9 +106,19 @@ class InverseDynamics:
     def sample(self, q, qd, qdd, phase: str, pelvis_in_world=None) -> DynamicsResult:
         """One sample ((10,) arrays), the recursion in plain floats (recursion_scalar): the
         same results as `batch` with N = 1, to rounding."""
+        q, qd, qdd = (np.asarray(x, dtype=float)[None] for x in (q, qd, qdd))
+        if q.shape != (1, 10) or qd.shape != (1, 10) or qdd.shape != (1, 10):
+            raise ValueError(f"q, qd, qdd must be (N,10), got {q.shape}, {qd.shape}, {qdd.shape}")
+        if not isinstance(phase, str):
+            raise ValueError(f"phase: expected 1 value, got {phase!r}")
+        root = self.root_of(phase)
+        double = phase == "double_support"
+        out = dict(tau=np.zeros((1, 10)), wrench=np.zeros((1, 2, 6)), zmp=np.zeros((1, 3)),
+                   share=np.ones(1), other=np.zeros((1, 4, 4)), pelvis=np.zeros((1, 4, 4)))
+        idx = np.zeros(1, dtype=np.intp)
+        self._solve_root(root, idx, q, qd, qdd, np.array([double]), out, scalar=True)
         pose = None if pelvis_in_world is None else np.asarray(pelvis_in_world, dtype=float)[None]
-        return self._run(np.asarray(q, float)[None], np.asarray(qd, float)[None],
-                         np.asarray(qdd, float)[None], [phase], pose, scalar=True)
+        return self._finish_one(np.array([root], dtype=object), double, out, pose)
 
     def batch(self, q, qd, qdd, phase, pelvis_in_world=None) -> DynamicsResult:
         """N samples: q, qd, qdd (N,10) model order (rad, rad/s, rad/s^2); phase: one string or
@@ -143,7 +154,11 @@ class InverseDynamics:
             sc = self.scalar_chains[root]
             g_list = tuple(float(v) for v in g)
             state = sc.forward(theta[0].tolist(), dtheta[0].tolist(), ddtheta[0].tolist(), g_list)
-            rot_in_sole, origin_in_sole = (a[None] for a in frame_arrays(state))
+            frames = state[3]  # DH frames 0..10: only 5 (pelvis) and 10 (other sole) are used below
+            rot_in_sole = np.zeros((1, 11, 3, 3))
+            origin_in_sole = np.zeros((1, 11, 3))
+            for k in (5, 10):
+                rot_in_sole[0, k], origin_in_sole[0, k] = frames[k]
 
             def solve(tip=None):
                 if tip is None:
@@ -180,7 +195,7 @@ class InverseDynamics:
         out["tau"][idx] = chain.to_model_order(tau)
         out["wrench"][idx, LEG_INDEX[root]] = root_w
         out["wrench"][idx, LEG_INDEX[chain.swing]] = other_w
-        out["zmp"][idx] = zmp_on_ground(total)
+        out["zmp"][idx] = [zmp_on_ground_one(total[0].tolist())] if scalar else zmp_on_ground(total)
         out["share"][idx] = share
         out["other"][idx] = _homogeneous(other_rot, other_pos)
         out["pelvis"][idx] = _homogeneous(rot_in_sole[:, 5], origin_in_sole[:, 5]) @ chain.pelvis_in_frame5
@@ -195,9 +210,7 @@ class InverseDynamics:
         length, width = self.sole
         zmp_root = out["zmp"][0].tolist()
         if double:
-            corners = adm.sole_corners(np.stack([np.eye(3), out["other"][0, :3, :3]]),
-                                       np.stack([np.zeros(3), out["other"][0, :3, 3]]), length, width)
-            margin = adm.signed_distance_to_polygon(out["zmp"][0, :2], adm.convex_hull(corners.reshape(-1, 2)))
+            margin = double_support_margin_one(zmp_root[0], zmp_root[1], out["other"][0].tolist(), length, width)
         else:
             margin = adm.rectangle_margin_one(zmp_root[0], zmp_root[1], length, width)
         if math.isnan(margin):
