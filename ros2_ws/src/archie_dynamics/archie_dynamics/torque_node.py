@@ -41,7 +41,7 @@ from rclpy.node import Node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Header
 
-from .balance_messages import balance_state_msg, sensor_readings
+from .balance_messages import BalanceStateTemplates, sensor_readings
 from .command import CommandCore, CommandError
 from .params import SPEC, validate
 
@@ -80,6 +80,7 @@ class TorqueNode(Node):
         subs = [subscription_for(self, topics.GAIT_REFERENCE, self.on_reference)]
         if self.stabilized:
             self.pub_balance = publisher_for(self, topics.CONTROL_BALANCE_STATE)
+            self.balance_cdr = BalanceStateTemplates()
             pubs.append(self.pub_balance)
             subs += [subscription_for(self, topics.JOINT_STATES, partial(self.on_measurement, "joint_states")),
                      subscription_for(self, topics.IMU, partial(self.on_measurement, "imu")),
@@ -167,8 +168,7 @@ class TorqueNode(Node):
         header = Header(stamp=to_time_msg(stamp_ns))
         self.pub_diag.publish(cdr.serialize(self._diagnostics(header, ref.phase, res)))
         if c.estimate is not None:
-            # no sequences in BalanceState: rclpy's own serialization is what rosbags reads
-            self.pub_balance.publish(balance_state_msg(stamp_ns, c.estimate, c.correction))
+            self.pub_balance.publish(self.balance_cdr.encode(stamp_ns, c.estimate, c.correction))
 
     def _diagnostics(self, header: Header, phase: str, res) -> DiagnosticArray:
         margin, fn, fr = float(res.zmp_margin_m[0]), float(res.min_normal_force_n[0]), float(res.friction_ratio[0])
