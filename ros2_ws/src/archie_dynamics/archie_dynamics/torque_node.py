@@ -35,15 +35,17 @@ from archie_interfaces.gait_reference import GaitReferenceCodec
 from archie_interfaces.parameters import declare
 from archie_interfaces.plausibility import JointBounds, reject_key
 from archie_interfaces.ros_common import MatchWatch, RateLimitedLog, publisher_for, spin_node, subscription_for
-from archie_interfaces.stamps import from_time_msg, to_time_msg
+from archie_interfaces.stamps import from_time_msg
 from rclpy.node import Node
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from std_msgs.msg import Header
+from diagnostic_msgs.msg import DiagnosticStatus
 
 from .balance_messages import BalanceStateTemplates, sensor_readings
+from .diagnostics_cdr import diagnostic_array_cdr
 from .command import CommandCore, CommandError
 from .params import SPEC, validate
+
+DIAG_OK, DIAG_WARN = DiagnosticStatus.OK[0], DiagnosticStatus.WARN[0]  # the IDL bytes as ints
 
 
 
@@ -165,12 +167,13 @@ class TorqueNode(Node):
         zmp = res.zmp_m[0].tolist()
         if all(map(math.isfinite, zmp)):  # undefined where the ground would have to pull: not published
             self.pub_zmp.publish(self.cdr["zmp"].encode(stamp_ns, zmp))
-        header = Header(stamp=to_time_msg(stamp_ns))
-        self.pub_diag.publish(cdr.serialize(self._diagnostics(header, ref.phase, res)))
+        self.pub_diag.publish(diagnostic_array_cdr(stamp_ns, "", [self._admissibility_status(ref.phase, res)]))
         if c.estimate is not None:
             self.pub_balance.publish(self.balance_cdr.encode(stamp_ns, c.estimate, c.correction))
 
-    def _diagnostics(self, header: Header, phase: str, res) -> DiagnosticArray:
+    def _admissibility_status(self, phase: str, res) -> tuple:
+        """The DiagnosticStatus of one tick's admissibility as (level, name, message, hardware_id,
+        [(key, value)]): WARN naming what failed (normal force, ZMP, friction), else OK."""
         margin, fn, fr = float(res.zmp_margin_m[0]), float(res.min_normal_force_n[0]), float(res.friction_ratio[0])
         problems = []
         if not fn > 0:
@@ -179,19 +182,13 @@ class TorqueNode(Node):
             problems.append(f"ZMP {-margin:.4g} m outside the support polygon")
         if not fr <= self.cfg.friction_coefficient:
             problems.append(f"friction ratio {fr:.4g} > mu {self.cfg.friction_coefficient:g}")
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.OK if not problems else DiagnosticStatus.WARN,
-            name="torque_node: admissibility", hardware_id="archie",
-            message="admissible" if not problems else "not admissible: " + "; ".join(problems),
-            values=[KeyValue(key="zmp_margin_m", value=repr(margin)),
-                    KeyValue(key="min_normal_force_n", value=repr(fn)),
-                    KeyValue(key="friction_ratio", value=repr(fr)),
-                    KeyValue(key="friction_coefficient", value=repr(self.cfg.friction_coefficient)),
-                    KeyValue(key="phase", value=phase),
-                    KeyValue(key="root", value=str(res.root[0])),
-                    KeyValue(key="root_share", value=repr(float(res.root_share[0]))),
-                    KeyValue(key="admissible", value=str(not problems).lower())])
-        return DiagnosticArray(header=header, status=[status])
+        level = DIAG_OK if not problems else DIAG_WARN
+        message = "admissible" if not problems else "not admissible: " + "; ".join(problems)
+        values = [("zmp_margin_m", repr(margin)), ("min_normal_force_n", repr(fn)), ("friction_ratio", repr(fr)),
+                  ("friction_coefficient", repr(self.cfg.friction_coefficient)), ("phase", phase),
+                  ("root", str(res.root[0])), ("root_share", repr(float(res.root_share[0]))),
+                  ("admissible", str(not problems).lower())]
+        return level, "torque_node: admissibility", message, "archie", values
 
 
 def _parse_measurement(part: str, msg, joint_names):
