@@ -219,6 +219,16 @@ def test_ten_steps_and_variable_lengths(model):
     assert [s.leg for s in var.footsteps] == ["left", "right", "left", "right"]
 
 
+def test_walk_ticks_are_the_timelines(model):
+    """GaitParams.walk_ticks (no model, no numpy) counts the ticks build_timeline lays out."""
+    from archie_gait.footsteps import build_timeline
+    for params in (GaitParams(), GaitParams.forward(10, control_dt_s=0.01), GaitParams(
+            step_lengths_m=(0.2, 0.3, 0.25), single_support_s=0.63, double_support_s=0.21, control_dt_s=0.004,
+            initial_stand_s=3.1, final_stand_s=2.2)):
+        segments, _ = build_timeline(model, params, np.zeros(2))
+        assert params.walk_ticks() == segments[-1].end_tick
+
+
 @pytest.mark.parametrize("kw, name", [
     (dict(single_support_s=-0.5), "single_support_s"),
     (dict(double_support_s=0.0), "double_support_s"),

@@ -68,7 +68,8 @@ def test_stop_together_signals_all_at_once_and_waits_for_each(tmp_path):
 
 def test_the_walk_duration_comes_from_the_timeline_as_the_plan_has_it():
     """archie_walk gives the simulator the plan's duration without planning the walk (the gait
-    node plans it): the gait's timeline of phases is what plan_walk's duration_s is."""
+    node plans it, and refuses an unreachable step): the ticks of the gait's timeline of phases
+    are what plan_walk's duration_s is."""
     from archie_description import load_model
     from archie_gait import GaitParams, plan_walk
     from archie_bringup.walk_run import planned_duration_s
@@ -76,8 +77,6 @@ def test_the_walk_duration_comes_from_the_timeline_as_the_plan_has_it():
     for lengths, rate in (((0.3, 0.3), 200.0), ((0.2, 0.25, 0.3), 100.0)):
         plan = plan_walk(model, GaitParams(step_lengths_m=lengths, control_dt_s=1.0 / rate))
         assert planned_duration_s(lengths, rate) == pytest.approx(plan.duration_s, abs=1e-12)
-    with pytest.raises(ValueError):
-        planned_duration_s((0.3, 5.0), 200.0)  # beyond the legs' reach: the gait's own rule
 
 
 def _child(tmp_path, procs, name, code):

@@ -74,8 +74,9 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescrip
 
 
 class _Refused(ValueError):
-    """Bad options found after the first node started (the walk's parameters refused by the
-    gait's rules, archie_gait.params.validate; a --sim-params value refused): exit 2."""
+    """Bad options found after the first node started (a --sim-params value refused): exit 2.
+    The walk's parameters refused by the gait's rules (archie_gait.params.validate) end the
+    gait node with exit 2, reported the same way."""
 
 
 class _Interrupted(Exception):
@@ -601,21 +602,15 @@ def process_age_s() -> float:
 
 
 def planned_duration_s(lengths, control_rate_hz: float) -> float:
-    """The walk's duration (sim s) from the gait's timeline of footsteps and phases only
-    (archie_gait.footsteps: what plan_walk's duration_s is), without the plan's preview control
-    and IK (0.7 s): the gait node plans the walk itself and refuses an unreachable step (its
-    exit 2, reported as the walk that cannot be planned). ValueError names a bad parameter.
-    The timeline's ticks do not depend on where the ZMP starts: a zero start instead of the
-    standing CoM (Pinocchio, 0.15-0.3 s on the way to the simulator's start)."""
-    from archie_description import load_model
-    from archie_gait.footsteps import build_timeline
-    from archie_gait.params import GaitParams, validate
+    """The walk's duration (sim s): the ticks of the gait's timeline of phases
+    (GaitParams.walk_ticks: what plan_walk's duration_s is), without the model, numpy and the
+    plan (0.7 s): the simulator starts without waiting for them. The gait node plans the walk
+    itself and refuses a walk that breaks the plan's rules (an unreachable step: its exit 2,
+    reported as the walk that cannot be planned)."""
+    from archie_gait.params import GaitParams
 
-    model = load_model()
     params = GaitParams(step_lengths_m=tuple(float(x) for x in lengths), control_dt_s=1.0 / control_rate_hz)
-    validate(params, model)
-    segments, _ = build_timeline(model, params, (0.0, 0.0))
-    return segments[-1].end_tick * params.control_dt_s
+    return params.walk_ticks() * params.control_dt_s
 
 
 def _gait_refusal(log: Path) -> str:
@@ -700,15 +695,13 @@ def main(argv=None) -> int:
     def mark(event: str) -> None:
         timeline[event] = round(time.monotonic() - t_exec, 3)
     try:
-        # The gait and torque nodes first: their start-ups are the longest (the gait imports and
-        # plans the walk: 1.4 s of CPU, the critical path to tick 0; the torque node 1.2 s), they
-        # have the cores while archie_walk finds the walk's duration (the gait's timeline, 0.3 s:
-        # numpy, archie_gait) for the simulator. Then every other node at once, the simulator
-        # first. Tick 0 waits for
-        # matched endpoints (sim_node start_*), the gait's first reference for its matched
-        # readers, and the simulator's start for the live monitor, which subscribes to
-        # /sim/status only once it has discovered every node's endpoints (monitor_waits). No
-        # fixed waits.
+        # The gait and torque nodes first: their start-ups are among the longest (the gait imports
+        # scipy and plans the walk: with the simulator's start-up the critical path to tick 0).
+        # Then every other node at once, the simulator first (its duration_s: the ticks of the
+        # gait's timeline, planned_duration_s, no model or plan). Tick 0 waits for matched
+        # endpoints (sim_node start_*), the gait's first reference for its matched readers, and
+        # the simulator's start for the live monitor, which subscribes to /sim/status only once
+        # it has discovered every node's endpoints (monitor_waits). No fixed waits.
         t0 = time.monotonic()
         mark("start")
         procs.start("gait", "gait_node", write_params("gait"))
@@ -720,10 +713,7 @@ def main(argv=None) -> int:
             except ValueError as exc:
                 raise _Refused(f"--sim-params {a.sim_params}: {exc}") from None
             params["sim"]["sim_node"]["ros__parameters"].update(extra_sim)  # the node's spec validates them
-        try:
-            duration_s = planned_duration_s(lengths, a.control_rate_hz)
-        except ValueError as exc:
-            raise _Refused(f"the walk cannot be planned: {exc}") from None
+        duration_s = planned_duration_s(lengths, a.control_rate_hz)
         mark("planned")
         sim_parameters = params["sim"]["sim_node"]["ros__parameters"]
         if sim_parameters.get("duration_s") is None:  # not set by --sim-params

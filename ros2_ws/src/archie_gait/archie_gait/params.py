@@ -51,6 +51,15 @@ class GaitParams:
     def n_steps(self) -> int:
         return len(self.step_lengths_m)
 
+    def walk_ticks(self) -> int:
+        """Control ticks of the walk's timeline (archie_gait.footsteps.build_timeline: the initial
+        stand, a double and a single support per step and the closing step, a last double
+        support, the final stand); the plan's duration_s is walk_ticks() * control_dt_s. Needs
+        neither the model nor numpy (archie_walk gives the simulator its duration with it)."""
+        per_step = self.ticks(self.double_support_s) + self.ticks(self.single_support_s)
+        return (self.ticks(self.initial_stand_s) + (self.n_steps + 1) * per_step + self.ticks(self.double_support_s)
+                + self.ticks(self.final_stand_s))
+
 
 def _finite(name: str, x) -> float:
     if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)):
