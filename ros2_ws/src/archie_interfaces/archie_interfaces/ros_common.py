@@ -20,9 +20,10 @@ import signal
 import sys
 import tempfile
 import time
-from typing import Any, Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Sequence
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 
 
@@ -101,6 +102,7 @@ def reorder_joints(names: Sequence[str], values: Sequence[float], expected: Sequ
                    field: str = "position") -> np.ndarray:
     """Values of `field` in the `expected` joint order. Raises ValueError on bad input
     (wrong count, unknown or duplicate names, NaN/inf)."""
+    import numpy as np  # here: the live monitor, which reorders nothing, starts without numpy (0.1 s)
     names = list(names)
     if len(values) != len(names):
         raise ValueError(f"{field}: {len(values)} values for {len(names)} joint names")
@@ -117,6 +119,7 @@ def reorder_joints(names: Sequence[str], values: Sequence[float], expected: Sequ
 
 
 def _finite(out: np.ndarray, names: Sequence[str], field: str) -> np.ndarray:
+    import numpy as np
     if not np.isfinite(out).all():
         bad = [n for n, v in zip(names, out) if not math.isfinite(v)]
         raise ValueError(f"{field}: non-finite value for {bad}")
