@@ -237,6 +237,36 @@ def test_csv_float_texts_are_repr():
         pytest.skip("pyarrow not installed: the repr path only")
     assert float_texts(vals) == want
 
+    from archie_analysis.csv_arrow import column_texts
+    pa, pc = _arrow()
+    assert column_texts(pa, pc, vals).to_pylist() == want
+
+
+def test_csv_rows_built_in_arrow_are_csv_writers():
+    """csv_arrow's rows are what csv.writer writes from tables._cells: numpy float, int, bool
+    columns (few distinct values, -0.0, NaN), columns added row by row (floats, ints, mixed,
+    ints beyond int64) and text columns."""
+    import csv
+    import io
+    from archie_analysis.csv_arrow import csv_rows
+    from archie_analysis.tables import _arrow
+    if _arrow() is None:
+        pytest.skip("pyarrow not installed")
+    rng = np.random.default_rng(5)
+    n = 600
+    floats = rng.normal(size=n) * 10.0 ** rng.integers(-8, 12, n)
+    floats[::7] = np.nan
+    floats[3] = -0.0
+    few = np.repeat([0.0, 1.5, np.nan, 2e-5], n // 4)
+    nums = [floats, few, rng.integers(-10**12, 10**12, n), rng.integers(0, 2, n).astype(bool),
+            np.arange(n, dtype=np.uint64) + np.uint64(2**63), list(floats), list(range(n)),
+            [1, 2.5, True, float("nan")] * (n // 4), [2**64 + i for i in range(n)]]
+    texts = [[f"status {i % 3}" for i in range(n)], [""] * n]
+    cells = [_cells(c) for c in nums] + texts
+    want = io.StringIO(newline="")
+    csv.writer(want).writerows(zip(*cells))
+    assert bytes(csv_rows(_arrow(), nums, texts, memo={})) == want.getvalue().encode()
+
 
 def test_savgol_derivative_is_scipys_bit_for_bit():
     """savgol.savgol_derivative (numpy) gives scipy.signal.savgol_filter(deriv=1, axis=0,

@@ -14,6 +14,7 @@ import sys
 
 import csv
 import hashlib
+import io
 import math
 import struct
 from dataclasses import fields, is_dataclass
@@ -95,11 +96,23 @@ class Table:
         velocities, /tf the odometry's pose) is not formatted again."""
         names = ["bag_time_ns"] + [k for k in self.num if k != "bag_time_ns"]
         texts = list(self.text)
+        plain = len(names) + len(texts) > 1 and not any(_needs_quotes(v) for k in texts for v in set(self.text[k]))
+        arrow = _arrow()
+        if plain and arrow is not None and self.n:
+            # nothing to quote: the rows csv.writer would write, built in Arrow (csv_arrow)
+            from .csv_arrow import csv_rows
+            head = io.StringIO(newline="")
+            csv.writer(head).writerow(names + texts)
+            rows = csv_rows(arrow, [self.num[k] for k in names], [self.text[k] for k in texts], memo)
+            with open(path, "wb") as f:
+                f.write(head.getvalue().encode())
+                f.write(rows)
+            return
         cols = [_cells_memo(self.num[k], memo) for k in names] + [self.text[k] for k in texts]
         with open(path, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(names + texts)
-            if len(cols) > 1 and not any(_needs_quotes(v) for k in texts for v in set(self.text[k])):
+            if plain:
                 # nothing to quote: the rows csv.writer would write, joined directly (faster)
                 f.write("".join(map(_LINE.format, map(",".join, zip(*cols)))))
             else:
