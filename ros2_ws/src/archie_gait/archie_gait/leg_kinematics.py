@@ -78,9 +78,9 @@ def leg_ik(geo: LegGeometry, r: list[Jet]) -> tuple[list[Jet], np.ndarray]:
     return [hip_roll, hip_pitch, knee, ankle_pitch, -hip_roll], ratio
 
 
-def _rot(axis: int, angle: Jet, v: list) -> list:
-    """Rotate the 3-vector v (jets or floats) about a coordinate axis."""
-    c, s = J.cos(angle), J.sin(angle)
+def _rot(axis: int, c: Jet, s: Jet, v: list) -> list:
+    """Rotate the 3-vector v (jets or floats) about a coordinate axis by the angle whose cosine
+    and sine are c and s."""
     x, y, z = (Jet.lift(e) for e in v)
     if axis == 0:
         return [x, c * y - s * z, s * y + c * z]
@@ -116,19 +116,20 @@ class CoMModel:
     def leg_moment(self, leg: str, q: list[Jet]) -> list[Jet]:
         """sum over the leg's bodies of m_b * p_b (pelvis axes, kg m) as 3 jets."""
         pos = [Jet.lift(0.0)] * 3
-        rotations: list[tuple[int, Jet]] = []
+        rotations: list[tuple[int, Jet, Jet]] = []  # (axis, cos, sin) of each joint so far
         total = [Jet.lift(0.0)] * 3
 
         def apply(v):
             out = list(v)
-            for axis, ang in reversed(rotations):
-                out = _rot(axis, ang, out)
+            for axis, c, s in reversed(rotations):
+                out = _rot(axis, c, s, out)
             return out
 
         for (origin, axis, mass, com), qj in zip(self.chains[leg], q):
             off = apply(origin)
             pos = [p + o for p, o in zip(pos, off)]
-            rotations.append((axis, qj))
+            # each joint's cosine and sine once: every later body is rotated by it again
+            rotations.append((axis, J.cos(qj), J.sin(qj)))
             if mass > 0:
                 cw = apply(com)
                 total = [t + mass * (p + c) for t, p, c in zip(total, pos, cw)]
