@@ -183,7 +183,7 @@ def build_run(tables, robot: PinocchioRobot, contact_force_n: float, contact_hei
         phase = [PHASES[int(code[i])] if i >= 0 and 0 <= code[i] < len(PHASES) else ""
                  for i in match_stamps(stamps, s_phase, tol)]
 
-    tau_pin, residual = recompute_torques(robot, dt_s, q, qd, pelvis_pos, pelvis_quat, wrench)
+    tau_pin, residual, qconfs = recompute_torques(robot, dt_s, q, qd, pelvis_pos, pelvis_quat, wrench)
 
     # forward kinematics of the measured state: soles, CoM (and, with a balance state to compare
     # with, the CoM velocity from the odometry's twist and the joint rates in the same pass)
@@ -197,7 +197,7 @@ def build_run(tables, robot: PinocchioRobot, contact_force_n: float, contact_hei
         v = np.concatenate([est_mod.twist(tables, stamps, tol), qd], axis=1)
         with_v = usable & np.all(np.isfinite(v), axis=1)
     for k in np.flatnonzero(usable).tolist():
-        qconf = robot.configuration(pelvis_pos[k], pelvis_quat[k], q[k])
+        qconf = qconfs[k]              # robot.configuration of the tick (usable: it has one)
         if estimate is not None and with_v[k]:
             soles, com[k], vcom[k] = robot.soles_com_and_velocity(qconf, v[k])
         else:

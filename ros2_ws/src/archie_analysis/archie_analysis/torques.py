@@ -37,7 +37,8 @@ def base_tangent_velocity(robot: PinocchioRobot, qconf: np.ndarray, dt_s: float)
 def recompute_torques(robot: PinocchioRobot, dt_s: float, q: np.ndarray, qd: np.ndarray,
                       pelvis_pos: np.ndarray, pelvis_quat: np.ndarray,
                       sole_wrenches: dict[str, np.ndarray]):
-    """Returns (tau_joints (N, 10) N m, base residual (N, 6)); rows with missing inputs are NaN."""
+    """Returns (tau_joints (N, 10) N m, base residual (N, 6), free-flyer configurations (N, nq));
+    rows with missing inputs are NaN (configurations: rows without a pelvis orientation)."""
     n = len(q)
     qd = np.where(np.isfinite(qd), qd, derivative(q, dt_s))
     qdd = derivative(qd, dt_s)
@@ -61,4 +62,4 @@ def recompute_torques(robot: PinocchioRobot, dt_s: float, q: np.ndarray, qd: np.
         w = {leg: sole_wrenches[leg][k] for leg in LEGS}
         full = robot.rnea(qconf[k], v_all[k], a_all[k], w)
         tau[k], residual[k] = full[6:], full[:6]
-    return tau, residual
+    return tau, residual, qconf
