@@ -206,3 +206,12 @@ def test_summary_command_prints_model():
     assert r.returncode == 0, r.stderr
     for text in ("total mass_kg        4.0060", "leg_length_m", "standing com_in_world_m", "left_thigh", "row 7"):
         assert text in r.stdout
+
+
+def test_urdf_quoteattr_is_the_standard_librarys():
+    """archie_description.urdf quotes attribute values as xml.sax.saxutils.quoteattr does."""
+    from xml.sax.saxutils import quoteattr as standard
+
+    from archie_description.urdf import quoteattr
+    for value in ("left_hip_roll", "a&b<c>d", 'say "hi"', "it's", "both \" and '", "tab\tnl\ncr\r", "", "&amp;"):
+        assert quoteattr(value) == standard(value), value

@@ -11,12 +11,23 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
-
 
 from .model import LEGS, ArchieModel, load_model
 
 _FMT = "{:.12g}"
+
+
+def quoteattr(value: str) -> str:
+    """An XML attribute value with its quotes, as xml.sax.saxutils.quoteattr gives it (here:
+    that module imports urllib.request, http.client and ssl, 0.02 s in each node process that
+    builds the URDF)."""
+    for raw, entity in (("&", "&amp;"), (">", "&gt;"), ("<", "&lt;"), ("\n", "&#10;"), ("\r", "&#13;"), ("\t", "&#9;")):
+        value = value.replace(raw, entity)
+    if '"' not in value:
+        return f'"{value}"'
+    if "'" not in value:
+        return f"'{value}'"
+    return '"{}"'.format(value.replace('"', "&quot;"))
 
 
 def _v(x) -> str:
