@@ -190,6 +190,11 @@ def test_raw_by_topic_is_raw_messages_per_topic(bags, storage, monkeypatch):
         if storage == "mcap":
             files = sorted(bags[storage].glob("*.mcap"))
             assert mc.read_columns(files[0], set(ref)) == ref            # the numpy path itself
+            indexed = mc._indexed
+            for keep in (lambda at: at[::3], lambda at: at[:0]):   # records no index lists: walked
+                monkeypatch.setattr(mc, "_indexed", lambda *a, keep=keep: keep(indexed(*a)))
+                assert mc.read_columns(files[0], set(ref)) == ref
+            monkeypatch.setattr(mc, "_indexed", indexed)
 
             def unsupported(*_):
                 raise mc.Unsupported("test")

@@ -1,5 +1,7 @@
-"""The messages of an indexed, uncompressed MCAP file per channel, read with numpy: one pass
-over each chunk's record headers, no per-message objects. The order is rosbags' (its reader
+"""The messages of an indexed, uncompressed MCAP file per channel, read with numpy: the message
+records a chunk's message indexes list, checked to tile the chunk with the records between
+them (walked one by one: schemas, channels, messages no index lists), so the records are
+those a walk through the chunk finds; no per-message objects. The order is rosbags' (its reader
 merges the chunks by log time, a tie going to the earlier chunk, and keeps a chunk's own order
 for equal times): a stable sort by log time of the chunks' messages in file order. Anything
 else (compressed chunks, no summary, a checksum or a record that does not add up) raises
@@ -14,7 +16,7 @@ import numpy as np
 
 MAGIC = b"\x89MCAP0\r\n"
 _U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
-OP_FOOTER, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_CHUNK_INDEX = 0x02, 0x04, 0x05, 0x06, 0x08
+OP_FOOTER, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX = 0x02, 0x04, 0x05, 0x06, 0x07, 0x08
 MESSAGE_HEADER = 22        # channel id u16, sequence u32, log time u64, publish time u64
 
 
@@ -27,8 +29,9 @@ def _string(buf, pos: int) -> tuple[str, int]:
     return bytes(buf[pos + 4:pos + 4 + n]).decode(), pos + 4 + n
 
 
-def _summary(data: bytes) -> tuple[dict[int, str], list[tuple[int, int, int]]]:
-    """({channel id: topic}, [(chunk offset, message start ns, message end ns)] by offset)."""
+def _summary(data: bytes) -> tuple[dict[int, str], list[tuple[int, int, int, list[int]]]]:
+    """({channel id: topic}, [(chunk offset, message start ns, message end ns, message index
+    record offsets)] by offset)."""
     if len(data) < 8 + 9 + 20 + 8 or data[:8] != MAGIC or data[-8:] != MAGIC:
         raise Unsupported("no MCAP magic at both ends")
     foot = len(data) - 8 - 29
@@ -45,16 +48,40 @@ def _summary(data: bytes) -> tuple[dict[int, str], list[tuple[int, int, int]]]:
             channels[_U16.unpack_from(data, body)[0]] = _string(data, body + 4)[0]
         elif op == OP_CHUNK_INDEX:
             start, end, offset = struct.unpack_from("<QQQ", data, body)
-            chunks.append((offset, start, end))
+            nbytes = _U32.unpack_from(data, body + 32)[0]
+            index = struct.unpack_from(f"<{'HQ' * (nbytes // 10)}", data, body + 36) if nbytes % 10 == 0 else None
+            if index is None:
+                raise Unsupported("malformed message index offsets")
+            chunks.append((offset, start, end, list(index[1::2])))
         pos = body + n
     if pos != foot:
         raise Unsupported("summary records do not end at the footer")
     return channels, sorted(chunks)
 
 
-def _chunk_messages(data: bytes, offset: int, start: int, end: int):
+def _u64(raw: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The little-endian uint64 at each byte position `at` of raw (uint8)."""
+    return raw[at[:, None] + np.arange(8)].copy().view("<u8").ravel()
+
+
+def _indexed(data: bytes, records: int, index_offsets: list[int]) -> np.ndarray:
+    """File positions of the message records the chunk's message index records list, sorted."""
+    found = []
+    for off in index_offsets:
+        if data[off] != OP_MESSAGE_INDEX:
+            raise Unsupported("message index offset points at no message index")
+        nbytes = _U32.unpack_from(data, off + 11)[0]
+        if nbytes % 16 or off + 15 + nbytes > len(data):
+            raise Unsupported("malformed message index")
+        found.append(np.frombuffer(data, "<u8", count=nbytes // 8, offset=off + 15)[1::2])
+    at = np.sort(np.concatenate(found)) if found else np.zeros(0, np.uint64)
+    return records + at.astype(np.int64)
+
+
+def _chunk_messages(data: bytes, raw: np.ndarray, offset: int, start: int, end: int, index_offsets: list[int]):
     """(channel ids, log times, data starts, data ends) of one chunk's messages (positions in
-    `data`), those with start <= log time <= end (the chunk index's range, as rosbags keeps)."""
+    `data`, in record order), those with start <= log time <= end (the chunk index's range, as
+    rosbags keeps)."""
     if data[offset] != OP_CHUNK:
         raise Unsupported("chunk index points at no chunk")
     size, crc = _U64.unpack_from(data, offset + 25)[0], _U32.unpack_from(data, offset + 33)[0]
@@ -68,23 +95,32 @@ def _chunk_messages(data: bytes, offset: int, start: int, end: int):
         raise Unsupported("chunk size does not add up")
     if crc and zlib.crc32(memoryview(data)[pos:stop]) != crc:
         raise Unsupported("chunk checksum mismatch")
-    heads = []
+    at = _indexed(data, pos, index_offsets)
+    if len(at) and (at[0] < pos or at[-1] + 9 > stop or np.any(np.diff(at) == 0)):
+        raise Unsupported("message index outside its chunk")
+    if np.any(raw[at] != OP_MESSAGE):
+        raise Unsupported("message index points at no message")
+    ends = at + 9 + _u64(raw, at + 1).astype(np.int64)
+    # the records between the indexed ones (and before and after them), walked
+    extra = []
     unpack = _U64.unpack_from
-    while pos < stop:
-        op, n = data[pos], unpack(data, pos + 1)[0]
-        if op == OP_MESSAGE:
-            heads.append((pos, n))
-        pos += 9 + n
-    if pos != stop:
-        raise Unsupported("chunk records do not add up")
-    if not heads:
-        return (np.zeros(0, np.uint16), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64))
-    at, n = np.array(heads, dtype=np.int64).T
+    gap_from, gap_to = np.concatenate([[pos], ends]), np.concatenate([at, [stop]])
+    for a, b in zip(*(x[gap_from != gap_to].tolist() for x in (gap_from, gap_to))):
+        while a < b:
+            if data[a] == OP_MESSAGE:
+                extra.append(a)
+            a += 9 + unpack(data, a + 1)[0]
+        if a != b:
+            raise Unsupported("chunk records do not add up")
+    if extra:
+        at = np.sort(np.concatenate([at, np.array(extra, dtype=np.int64)]))
+    n = _u64(raw, at + 1).astype(np.int64)
     if np.any(n < MESSAGE_HEADER):
         raise Unsupported("message record shorter than its header")
-    raw = np.frombuffer(data, dtype=np.uint8)
     channel = raw[(at + 9)[:, None] + np.arange(2)].copy().view("<u2").ravel()
-    t = raw[(at + 15)[:, None] + np.arange(8)].copy().view("<u8").ravel()
+    t = _u64(raw, at + 15)
+    if np.any(t >= 2**63):
+        raise Unsupported("log time beyond int64")
     keep = (t >= start) & (t <= end)
     return channel[keep], t[keep].astype(np.int64), (at + 9 + MESSAGE_HEADER)[keep], (at + 9 + n)[keep]
 
@@ -94,7 +130,8 @@ def read_columns(path: Path, topics: set[str]) -> dict[str, tuple[list[int], lis
     rosbags' order (Unsupported: read it with rosbags)."""
     data = Path(path).read_bytes()
     channels, chunks = _summary(data)
-    parts = [_chunk_messages(data, *c) for c in chunks]
+    raw = np.frombuffer(data, dtype=np.uint8)
+    parts = [_chunk_messages(data, raw, *c) for c in chunks]
     channel, t, lo, hi = (np.concatenate([p[i] for p in parts]) if parts else np.zeros(0, np.int64)
                           for i in range(4))
     order = np.argsort(t, kind="stable")
