@@ -202,13 +202,19 @@ def main() -> int:
             rows[label].append(r)
             print(f"round {i + 1} {label}: compute {r['us']['compute']:.0f} us/tick (load {r['load']:.1f})", flush=True)
     med = {label: {k: statistics.median(r["us"][k] for r in rs) for k in PIECES} for label, rs in rows.items()}
+    low = {label: {k: min(r["us"][k] for r in rs) for k in PIECES} for label, rs in rows.items()}
     loads = [r["load"] for rs in rows.values() for r in rs]
     print(f"\nmode {a.mode}, {rows['base'][0]['ticks']} ticks, {a.rounds} rounds x {a.reps} replays, base {a.base}, "
-          f"load {min(loads):.1f}-{max(loads):.1f}; per tick [us], median over rounds of the fastest replay")
+          f"load {min(loads):.1f}-{max(loads):.1f}; per tick [us], the fastest replay of a process: median (min) "
+          "over rounds")
     print("| part | base | new | new/base |\n|---|---|---|---|")
-    for k in PIECES:
-        b, n = med["base"][k], med["new"][k]
-        print(f"| {k} | {b:.1f} | {n:.1f} | {n / b if b else float('nan'):.2f} |")
+    node = ("compute", "outputs", "balance_state", "diagnostics")  # what the node runs per tick (parts: in compute)
+    def value(d: dict, tree: str, k: str) -> float:
+        return sum(d[tree][x] for x in node) if k == "node tick" else d[tree][k]
+    for k in (*PIECES, "node tick"):
+        b, n, bl, nl = value(med, "base", k), value(med, "new", k), value(low, "base", k), value(low, "new", k)
+        print(f"| {k} | {b:.1f} ({bl:.1f}) | {n:.1f} ({nl:.1f}) | {n / b if b else float('nan'):.2f} "
+              f"({nl / bl if bl else float('nan'):.2f}) |")
     hashes = {label: {r["hash"] for r in rs} for label, rs in rows.items()}
     same = len(hashes["base"]) == 1 and hashes["base"] == hashes["new"]
     print(f"\ncommands, estimates and corrections bit-identical between the trees: {'yes' if same else 'NO'}")
