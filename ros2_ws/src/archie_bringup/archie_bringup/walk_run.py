@@ -394,14 +394,15 @@ class Processes:
         return codes
 
     def cpu_seconds(self) -> dict[str, float]:
-        """CPU time (user + system, s) used so far by each running process (Linux /proc;
-        empty elsewhere)."""
+        """CPU time (user + system, s) used so far by each running process and its reaped
+        children (the gait node's planning child, archie_gait.plan_worker) (Linux /proc; empty
+        elsewhere)."""
         out = {}
         tick = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
         for name, (proc, _) in self.procs.items():
             try:
                 fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
-                out[name] = (int(fields[11]) + int(fields[12])) / tick  # utime, stime
+                out[name] = sum(int(f) for f in fields[11:15]) / tick  # utime, stime, cutime, cstime
             except (OSError, IndexError, ValueError):
                 pass
         return out

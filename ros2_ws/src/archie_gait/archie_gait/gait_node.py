@@ -105,7 +105,8 @@ def _reference_templates(joint_names):
     return GaitReferenceCodec(joint_names)
 
 
-def _make_node():
+def _make_node(worker=None):
+    """The GaitNode; `worker`: the PlanWorker that plans its walk (None: planned in the process)."""
     from rclpy.node import Node
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
@@ -114,6 +115,7 @@ def _make_node():
     from archie_interfaces.ros_common import MatchWatch, publisher_for, subscription_for
     from archie_interfaces.stamps import from_time_msg
 
+    from .plan_worker import PlanWorker
     from .stream import ReferenceStream
 
 
@@ -157,19 +159,10 @@ def _make_node():
                 f"{'autostart' if values['autostart'] else 'waiting for ' + topics.GAIT_START.name}")
 
         def _plan(self, values: dict):
-            """The WalkPlan of the parameter values; a refusal (a bad parameter, an
-            unreachable step) is logged and ends the node with exit status 2."""
-            from archie_description.model import load_model
-
-            from .leg_kinematics import IKError
-            from .planner import plan_walk
-            model = load_model()
+            """The WalkPlan of the parameter values (planned by `worker`, else here); a refusal
+            (a bad parameter, an unreachable step) is logged and ends the node with exit status 2."""
             try:
-                params = gait_params_from(values, model)
-                try:
-                    return plan_walk(model, params)
-                except IKError as exc:
-                    raise _renamed(exc, values["n_steps"]) from None
+                return (worker or PlanWorker(enabled=False)).plan(values)
             except ValueError as exc:
                 self.get_logger().fatal(f"refusing to start: {exc}")
                 raise SystemExit(2) from None
@@ -234,7 +227,18 @@ def _make_node():
 
 def main(args=None) -> int:
     from archie_interfaces.ros_common import spin_node
-    sys.exit(spin_node(_make_node, args))
+
+    from .plan_worker import PlanWorker
+    argv = list(args if args is not None else sys.argv)
+    # forked now, single-threaded: the planner's imports and the plan run beside rclpy's start
+    # (not for --help, which starts nothing)
+    worker = PlanWorker(enabled=not ({"-h", "--help"} & set(argv[1:argv.index("--ros-args")]
+                                                            if "--ros-args" in argv else argv[1:])))
+    try:
+        code = spin_node(lambda: _make_node(worker), argv)
+    finally:
+        worker.close()
+    sys.exit(code)
 
 
 if __name__ == "__main__":
