@@ -32,7 +32,8 @@ def _same(a, b) -> None:
 
 def test_the_childs_plan_is_the_processs():
     values = {**DEFAULTS, "step_lengths_m": [0.2, 0.3, 0.25], "control_rate_hz": 100.0}
-    worker = PlanWorker()
+    from archie_description.model import load_model
+    worker = PlanWorker(load_model())
     pid = worker.pid
     assert pid is not None
     plan = worker.plan(values)
@@ -58,4 +59,6 @@ def test_close_without_a_plan_ends_the_child():
     worker.close()
     with pytest.raises(ChildProcessError):
         os.waitpid(pid, 0)
-    assert PlanWorker(enabled=False).pid is None
+    in_process = PlanWorker(enabled=False)
+    assert in_process.pid is None
+    _same(in_process.plan(DEFAULTS), plan_from_values(DEFAULTS))

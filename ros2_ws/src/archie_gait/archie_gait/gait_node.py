@@ -105,12 +105,14 @@ def _reference_templates(joint_names):
     return GaitReferenceCodec(joint_names)
 
 
-def _make_node(worker=None):
-    """The GaitNode; `worker`: the PlanWorker that plans its walk (None: planned in the process)."""
+def _make_node(plan_worker=None):
+    """The GaitNode; `plan_worker`: the PlanWorker that plans its walk (None: planned in the
+    process, for the default model)."""
     from rclpy.node import Node
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
 
+    from archie_description.model import load_model
     from archie_interfaces.parameters import declare
     from archie_interfaces.ros_common import MatchWatch, publisher_for, subscription_for
     from archie_interfaces.stamps import from_time_msg
@@ -123,11 +125,11 @@ def _make_node(worker=None):
         def __init__(self):
             super().__init__(NODE_NAME)
             values = declare(self, SPEC)
-            # The publishers and the service first, the plan after (scipy's import and the plan:
-            # 0.5-1 s): their discovery and matching with the other nodes, in Fast DDS's own
-            # threads, go on while the walk is planned. The /clock subscription last: the
-            # simulator's start gate counts it, so tick 0 still comes only once the plan is made
-            # (no /clock queued meanwhile, no lockstep retry). No callback runs before the
+            # The publishers and the service first, then the reference templates, then the wait
+            # for the plan (archie_gait.plan_worker): discovery and matching with the other
+            # nodes, in Fast DDS's own threads, go on meanwhile. The /clock subscription last:
+            # the simulator's start gate counts it, so tick 0 still comes only once the plan is
+            # there (no /clock queued meanwhile, no lockstep retry). No callback runs before the
             # constructor has returned.
             dt_ns = int(round(control_dt_s(values["control_rate_hz"]) * 1e9))
             self.lookahead_ticks = int(values["lookahead_ticks"])
@@ -142,10 +144,11 @@ def _make_node(worker=None):
             self.sim_time = bool(self.get_parameter("use_sim_time").value)
             self._last_clock_ns = None
             self.resent = 0
-            self.plan = self._plan(values)
+            worker = plan_worker or PlanWorker(load_model(), enabled=False)
+            self.joint_names = list(worker.model.joint_names)
+            self.cdr = _reference_templates(self.joint_names)  # while the worker plans
+            self.plan = self._plan(worker, values)
             self.stream = ReferenceStream(self.plan, dt_ns)
-            self.joint_names = list(self.plan.joint_names)
-            self.cdr = _reference_templates(self.joint_names)
             self._publish_state("standing")
             if values["autostart"]:
                 self.stream.request_start()
@@ -158,11 +161,11 @@ def _make_node(worker=None):
                 f"{1e9 / dt_ns:.1f} Hz ({'sim' if self.sim_time else 'wall'} time); "
                 f"{'autostart' if values['autostart'] else 'waiting for ' + topics.GAIT_START.name}")
 
-        def _plan(self, values: dict):
-            """The WalkPlan of the parameter values (planned by `worker`, else here); a refusal
-            (a bad parameter, an unreachable step) is logged and ends the node with exit status 2."""
+        def _plan(self, worker, values: dict):
+            """The WalkPlan of the parameter values (by `worker`, a PlanWorker); a refusal (a bad
+            parameter, an unreachable step) is logged and ends the node with exit status 2."""
             try:
-                return (worker or PlanWorker(enabled=False)).plan(values)
+                return worker.plan(values)
             except ValueError as exc:
                 self.get_logger().fatal(f"refusing to start: {exc}")
                 raise SystemExit(2) from None
@@ -230,10 +233,13 @@ def main(args=None) -> int:
 
     from .plan_worker import PlanWorker
     argv = list(args if args is not None else sys.argv)
-    # forked now, single-threaded: the planner's imports and the plan run beside rclpy's start
-    # (not for --help, which starts nothing)
-    worker = PlanWorker(enabled=not ({"-h", "--help"} & set(argv[1:argv.index("--ros-args")]
-                                                            if "--ros-args" in argv else argv[1:])))
+    if {"-h", "--help"} & set(argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]):
+        worker = PlanWorker(enabled=False)  # --help starts nothing
+    else:
+        # numpy and the model first (the node needs them too), then the fork: the planner's
+        # imports and the plan run in the child beside rclpy's start here
+        from archie_description.model import load_model
+        worker = PlanWorker(load_model())
     try:
         code = spin_node(lambda: _make_node(worker), argv)
     finally:

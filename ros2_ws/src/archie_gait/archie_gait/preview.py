@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_discrete_are
 
 
 @dataclass(frozen=True)
@@ -53,6 +52,7 @@ def preview_gains(dt_s: float, com_height_m: float, gravity_m_s2: float, preview
     Bt = np.concatenate([[C @ B], B])[:, None]
     It = np.array([[1.0], [0.0], [0.0], [0.0]])
     Qt = qe * (It @ It.T)
+    from scipy.linalg import solve_discrete_are  # here: the plan's classes unpickle without scipy (plan_worker)
     P = solve_discrete_are(At, Bt, Qt, np.array([[r]]))
     S = 1.0 / (r + (Bt.T @ P @ Bt).item())
     K = S * (Bt.T @ P @ At)  # (1, 4) = [G_i, G_x]
