@@ -21,26 +21,73 @@ def _finite(field: str, values) -> np.ndarray:
     return a
 
 
+def joint_states_values(names, position, velocity, joint_names) -> tuple[np.ndarray, np.ndarray]:
+    """(q, qd) in model order of a JointState's names, positions and velocities; ValueError on
+    wrong names, counts or NaN."""
+    return (reorder_joints(names, position, joint_names, "position"),
+            reorder_joints(names, velocity, joint_names, "velocity"))
+
+
+def imu_values(quat_xyzw, gyro) -> tuple[np.ndarray, np.ndarray]:
+    """(imu_link rotation in world, angular velocity in imu_link axes) of an Imu's orientation
+    (x, y, z, w) and angular velocity; ValueError on a quaternion off unit norm or NaN."""
+    try:
+        rot = matrix_from_quat_xyzw(list(quat_xyzw), tolerance=1e-3)
+    except ValueError as exc:
+        raise ValueError(f"orientation: {exc}") from None
+    return rot, _finite("angular_velocity", list(gyro))
+
+
+def wrench_values(values) -> np.ndarray:
+    """(Fx, Fy, Fz, Mx, My, Mz) of a WrenchStamped, checked finite."""
+    return _finite("wrench", list(values))
+
+
 def parse_joint_states(msg, joint_names) -> tuple[np.ndarray, np.ndarray]:
-    """(q, qd) in model order from a sensor_msgs/JointState; ValueError on wrong names, counts or NaN."""
-    return (reorder_joints(msg.name, msg.position, joint_names, "position"),
-            reorder_joints(msg.name, msg.velocity, joint_names, "velocity"))
+    """joint_states_values of a sensor_msgs/JointState."""
+    return joint_states_values(msg.name, msg.position, msg.velocity, joint_names)
 
 
 def parse_imu(msg) -> tuple[np.ndarray, np.ndarray]:
-    """(imu_link rotation in world, angular velocity in imu_link axes) of a sensor_msgs/Imu."""
+    """imu_values of a sensor_msgs/Imu."""
     o, w = msg.orientation, msg.angular_velocity
-    try:
-        rot = matrix_from_quat_xyzw([o.x, o.y, o.z, o.w], tolerance=1e-3)
-    except ValueError as exc:
-        raise ValueError(f"orientation: {exc}") from None
-    return rot, _finite("angular_velocity", [w.x, w.y, w.z])
+    return imu_values((o.x, o.y, o.z, o.w), (w.x, w.y, w.z))
 
 
 def parse_ankle_wrench(msg) -> np.ndarray:
-    """(Fx, Fy, Fz, Mx, My, Mz) of a geometry_msgs/WrenchStamped."""
+    """wrench_values of a geometry_msgs/WrenchStamped."""
     f, t = msg.wrench.force, msg.wrench.torque
-    return _finite("wrench", [f.x, f.y, f.z, t.x, t.y, t.z])
+    return wrench_values((f.x, f.y, f.z, t.x, t.y, t.z))
+
+
+def parse_measurement_cdr(part: str, data: bytes, joint_names) -> tuple[int, object]:
+    """(stamp ns, checked value) of a serialized measurement of the torque node (`part`:
+    joint_states, imu, left, right), read from its CDR (measurement_cdr), else from rclpy's
+    deserialization. ValueError (from the checks) names the bad field."""
+    from . import measurement_cdr as mc
+    try:
+        if part == "joint_states":
+            stamp, names, position, velocity = mc.joint_state(data)
+            return stamp, joint_states_values(names, position, velocity, joint_names)
+        if part == "imu":
+            stamp, quat, gyro = mc.imu(data)
+            return stamp, imu_values(quat, gyro)
+        stamp, values = mc.wrench_stamped(data)
+        return stamp, wrench_values(values)
+    except mc.CdrError:  # not the CDR layout measurement_cdr reads: what rclpy makes of it
+        return _parse_message(part, data, joint_names)
+
+
+def _parse_message(part: str, data: bytes, joint_names) -> tuple[int, object]:
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import Imu, JointState
+    from archie_interfaces.stamps import from_time_msg
+    msg = deserialize_message(data, {"joint_states": JointState, "imu": Imu}.get(part, WrenchStamped))
+    stamp = from_time_msg(msg.header.stamp)
+    if part == "joint_states":
+        return stamp, parse_joint_states(msg, joint_names)
+    return stamp, parse_imu(msg) if part == "imu" else parse_ankle_wrench(msg)
 
 
 def sensor_readings(stamp_ns: int, parts: dict, imu_rot_in_pelvis) -> SensorReadings:

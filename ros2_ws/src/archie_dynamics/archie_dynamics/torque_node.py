@@ -40,7 +40,7 @@ from rclpy.node import Node
 
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from .balance_messages import BalanceStateTemplates, sensor_readings
+from .balance_messages import BalanceStateTemplates, parse_measurement_cdr, sensor_readings
 from .diagnostics_cdr import diagnostic_array_cdr
 from .command import CommandCore, CommandError
 from .params import SPEC, validate
@@ -84,9 +84,10 @@ class TorqueNode(Node):
             self.pub_balance = publisher_for(self, topics.CONTROL_BALANCE_STATE)
             self.balance_cdr = BalanceStateTemplates()
             pubs.append(self.pub_balance)
-            subs += [subscription_for(self, topics.JOINT_STATES, partial(self.on_measurement, "joint_states")),
-                     subscription_for(self, topics.IMU, partial(self.on_measurement, "imu")),
-                     *(subscription_for(self, topics.SIM_ANKLE_WRENCH[leg], partial(self.on_measurement, leg))
+            # raw: the measurements are read from their CDR (balance_messages.parse_measurement_cdr)
+            subs += [subscription_for(self, topics.JOINT_STATES, partial(self.on_measurement, "joint_states"), raw=True),
+                     subscription_for(self, topics.IMU, partial(self.on_measurement, "imu"), raw=True),
+                     *(subscription_for(self, topics.SIM_ANKLE_WRENCH[leg], partial(self.on_measurement, leg), raw=True)
                        for leg in ("left", "right"))]
         self.match_watch = MatchWatch(self, [*pubs, *subs])
         self.get_logger().info(
@@ -115,20 +116,26 @@ class TorqueNode(Node):
         self._trim(self.pending_refs, "reference")
         self._try(ref.stamp_ns)
 
-    def on_measurement(self, part: str, msg) -> None:
-        """A measurement of the tick stamped msg.header.stamp (stabilized): kept until its reference is in."""
-        stamp_ns = from_time_msg(msg.header.stamp)
-        if stamp_ns in self.sent_commands or (self.sent_commands and stamp_ns < next(reversed(self.sent_commands))):
-            return  # a tick already answered (or passed)
+    def on_measurement(self, part: str, data: bytes) -> None:
+        """A serialized measurement of the tick of its stamp (stabilized): kept until its reference is in."""
         try:
-            value = _parse_measurement(part, msg, self.joint_names)
+            stamp_ns, value = parse_measurement_cdr(part, data, self.joint_names)
         except ValueError as exc:
+            stamp_ns = _stamp_or_none(data)
+            if stamp_ns is not None and self._answered(stamp_ns):
+                return
             topic = {"joint_states": topics.JOINT_STATES, "imu": topics.IMU}.get(part) or topics.SIM_ANKLE_WRENCH[part]
             self.reject(f"{topic.name}: {reject_key(exc)}", f"dropping {topic.name} stamped {stamp_ns} ns: {exc}")
             return
+        if self._answered(stamp_ns):
+            return  # a tick already answered (or passed)
         self.pending_meas.setdefault(stamp_ns, {})[part] = value
         self._trim(self.pending_meas, "measurement")
         self._try(stamp_ns)
+
+    def _answered(self, stamp_ns: int) -> bool:
+        """A tick already answered, or older than the last one answered."""
+        return stamp_ns in self.sent_commands or bool(self.sent_commands and stamp_ns < next(reversed(self.sent_commands)))
 
     def _trim(self, buffer: OrderedDict, what: str) -> None:
         while len(buffer) > self.cfg.buffer_size:
@@ -191,14 +198,15 @@ class TorqueNode(Node):
         return level, "torque_node: admissibility", message, "archie", values
 
 
-def _parse_measurement(part: str, msg, joint_names):
-    """A measurement message in plain values (balance_messages); ValueError names the bad field."""
-    from .balance_messages import parse_ankle_wrench, parse_imu, parse_joint_states
-    if part == "joint_states":
-        return parse_joint_states(msg, joint_names)
-    if part == "imu":
-        return parse_imu(msg)
-    return parse_ankle_wrench(msg)
+def _stamp_or_none(data: bytes):
+    """The header stamp (ns) of a serialized measurement, None if it has none."""
+    from struct import error
+
+    from .measurement_cdr import stamp_ns
+    try:
+        return stamp_ns(data)
+    except error:
+        return None
 
 
 def main(args=None) -> int:
