@@ -118,3 +118,14 @@ def test_the_checks_are_the_message_path_checks():
         assert stamp == 10
         for a, b in zip(got if isinstance(got, tuple) else (got,), want if isinstance(want, tuple) else (want,)):
             assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), part
+
+
+def test_names_decoded_once_and_checked_each_time():
+    """Alternating name lists of equal lengths and frame ids of different lengths: each message its own names."""
+    for names, frame in [(["ab", "cd"], ""), (["ab", "ce"], ""), (["ab", "cd"], "xyz"), (["ab", "cd"], ""), ([], "")]:
+        data = cdr.serialize(JointState(header=_header(3, frame), name=names, position=[1.0] * len(names),
+                                        velocity=[2.0] * len(names)))
+        got = mc.joint_state(data)
+        assert got[1] == names and got[2] == (1.0,) * len(names) and got[3] == (2.0,) * len(names)
+        got[1].append("changed by the caller")
+        assert mc.joint_state(data)[1] == names

@@ -53,16 +53,25 @@ def stamp_ns(data: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
+_last_names: list = [b"", []]  # the names section (bytes from its count) of the last JointState, its names
+
+
 def joint_state(data: bytes) -> tuple[int, list, tuple, tuple]:
-    """(stamp ns, names, positions, velocities) of a serialized JointState."""
+    """(stamp ns, names, positions, velocities) of a serialized JointState. The names are decoded
+    once: a message whose names section has the bytes of the last one has its names (a copy)."""
     stamp, off = _header(data)
-    off = _align(off, 4)
-    (n,) = _U32.unpack_from(data, off)
-    off += 4
-    names = []
-    for _ in range(n):
-        name, off = _string(data, off)
-        names.append(name)
+    off = start = _align(off, 4)
+    blob, known = _last_names
+    if blob and data.startswith(blob, start):
+        names, off = list(known), start + len(blob)
+    else:
+        (n,) = _U32.unpack_from(data, off)
+        off += 4
+        names = []
+        for _ in range(n):
+            name, off = _string(data, off)
+            names.append(name)
+        _last_names[:] = [data[start:off], list(names)]
     seqs = []
     for _ in range(2):  # position, velocity (effort is not read)
         off = _align(off, 4)
