@@ -6,8 +6,10 @@ base tree; then each tree replays all of them through a fresh `CommandCore`, in 
 processes alternating base/new/new/base round by round (so a change of machine load hits both
 alike). Per tick (us, the fastest replay of a process, median over rounds): `compute` (what
 torque_node and the runner call), its parts (estimator, the plan's soles, stabilizer, inverse
-dynamics), and the node's per-tick outputs (command, foot wrench and ZMP templates, the
-admissibility diagnostics, /control/balance_state as the tree's torque_node builds it). Each
+dynamics), the node's reading of the four measurements of a tick (as the tree's torque_node reads
+them: rclpy message objects or the raw CDR; the bytes made with the simulator's templates) and its
+per-tick outputs (command, foot wrench and ZMP templates, the admissibility diagnostics,
+/control/balance_state as the tree's torque_node builds it). Each
 replay hashes its commands (q, qd, tau, foot wrenches, ZMP, margins, balance-state fields), so
 the table says whether both trees computed the same floats.
 
@@ -28,7 +30,8 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-PIECES = ("compute", "estimator", "plan_soles", "stabilizer", "dynamics", "outputs", "balance_state", "diagnostics")
+PIECES = ("measurements", "compute", "estimator", "plan_soles", "stabilizer", "dynamics", "outputs", "balance_state",
+          "diagnostics")
 
 RECORD = r"""
 import pickle, sys
@@ -73,6 +76,37 @@ def worker(inputs: str, mode: str, reps: int) -> dict:
         def balance(stamp_ns, est, cor):
             return serialize_message(balance_messages.balance_state_msg(stamp_ns, est, cor))
 
+    from archie_description.frames import quat_xyzw_from_matrix
+    from archie_sim.sim_messages import MeasurementMessages
+
+    from archie_interfaces import topics
+    sim_cdr = MeasurementMessages(names)._cdr
+    imu_rot_in_pelvis = CommandCore(model, validate({**defaults(SPEC), "mode": "stabilized"})).controller \
+        .estimator.imu_rot_in_pelvis
+    raw = []
+    for _, s in ticks:  # the four messages of the tick (pelvis attitude back to the IMU's; no noise)
+        quat = quat_xyzw_from_matrix(s.pelvis_rot_in_world @ imu_rot_in_pelvis).tolist()
+        gyro = (imu_rot_in_pelvis.T @ s.gyro_in_pelvis_rad_s).tolist()
+        raw.append({"joint_states": sim_cdr[topics.JOINT_STATES.name].encode(
+                        s.time_ns, [*s.q_rad.tolist(), *s.qd_rad_s.tolist(), *([0.0] * len(names))]),
+                    "imu": sim_cdr[topics.IMU.name].encode(s.time_ns, [*quat, *[0.0] * 9, *gyro, *[0.0] * 21]),
+                    **{leg: sim_cdr[topics.SIM_ANKLE_WRENCH[leg].name].encode(s.time_ns, list(map(float, s.ankle_wrench[leg])))
+                       for leg in ("left", "right")}})
+    if hasattr(balance_messages, "parse_measurement_cdr"):  # raw subscriptions
+        def read(part, data):
+            return balance_messages.parse_measurement_cdr(part, data, names)
+    else:  # rclpy takes a message object, the node parses it
+        from geometry_msgs.msg import WrenchStamped
+        from rclpy.serialization import deserialize_message
+        from sensor_msgs.msg import Imu, JointState
+        types = {"joint_states": JointState, "imu": Imu}
+        parsers = {"joint_states": lambda m: balance_messages.parse_joint_states(m, names),
+                   "imu": balance_messages.parse_imu}
+
+        def read(part, data):
+            return parsers.get(part, balance_messages.parse_ankle_wrench)(
+                deserialize_message(data, types.get(part, WrenchStamped)))
+
     class Node:  # what the node's admissibility status reads of the node
         pass
     node = Node()
@@ -108,8 +142,14 @@ def worker(inputs: str, mode: str, reps: int) -> dict:
                     h.update(a.tobytes())
                 h.update(repr((e.omega0_rad_s, e.contact, k.ankle_offset_rad, k.hip_offset_rad)).encode())
         digest = h.hexdigest()
-        # the node's outputs of each command
-        acc = dict.fromkeys(("outputs", "balance_state", "diagnostics"), 0.0)
+        # the node's outputs of each command, its reading of the measurements
+        acc = dict.fromkeys(("measurements", "outputs", "balance_state", "diagnostics"), 0.0)
+        if mode == "stabilized":
+            t0 = time.perf_counter()
+            for parts in raw:
+                for part, data in parts.items():
+                    read(part, data)
+            acc["measurements"] = time.perf_counter() - t0
         for (ref, _), c in zip(ticks, cmds):
             t0 = time.perf_counter()
             res = c.dynamics
@@ -208,7 +248,7 @@ def main() -> int:
           f"load {min(loads):.1f}-{max(loads):.1f}; per tick [us], the fastest replay of a process: median (min) "
           "over rounds")
     print("| part | base | new | new/base |\n|---|---|---|---|")
-    node = ("compute", "outputs", "balance_state", "diagnostics")  # what the node runs per tick (parts: in compute)
+    node = ("measurements", "compute", "outputs", "balance_state", "diagnostics")  # the node's tick (parts: in compute)
     def value(d: dict, tree: str, k: str) -> float:
         return sum(d[tree][x] for x in node) if k == "node tick" else d[tree][k]
     for k in (*PIECES, "node tick"):
