@@ -32,6 +32,9 @@ SPEC = (
           bounds=(0.0, 5.0)),
     Param("attitude_rate_gain_s", _G.attitude_rate_gain_s, "pelvis attitude: hip offset per rad/s of sensed tilt "
                                                            "rate (s)", bounds=(0.0, 1.0)),
+    Param("attitude_lowpass_s", _G.attitude_lowpass_s, "pelvis attitude: the sensed tilt the hip offsets answer "
+          "is low-passed with this time constant (s; a slow lean is corrected, a fast oscillation not fed back); "
+          "0 = as sensed", bounds=(0.0, 10.0)),
     Param("attitude_max_offset_rad", _G.attitude_max_offset_rad, "bound of the attitude's hip offsets (rad)",
           bounds=(0.0, 0.5)),
     Param("force_diff_gain_m_per_ns", _G.force_diff_gain_m_per_ns, "foot force difference control: leg length "
@@ -39,7 +42,19 @@ SPEC = (
           bounds=(0.0, 0.1)),
     Param("force_diff_return_s", _G.force_diff_return_s, "foot force difference control: the legs return to the "
           "plan's lengths with this time constant (s)", bounds=(1e-3, 1e3)),
+    Param("force_diff_share_from_cop", _G.force_diff_share_from_cop, "foot force difference control: the desired "
+          "split of the load from the feet's desired centres of pressure of the ZMP distribution (a desired ZMP in "
+          "one sole puts all the load on it); false: from the desired ZMP's place between the sole origins"),
     Param("force_diff_max_m", _G.force_diff_max_m, "bound of the leg length difference (m)", bounds=(0.0, 0.1)),
+    Param("ground_search_m_s", _G.ground_search_m_s, "ground search: in double support a foot still unloaded is "
+          "lowered at this speed (m/s; the leg length difference of the force difference control); 0 = off",
+          bounds=(0.0, 1.0)),
+    Param("swing_offset_return_s", _G.swing_offset_return_s, "swing tracking: the swing sole starts from where it "
+          "lifted off (uneven ground); that offset from the plan decays with this time constant (s); 0 = off",
+          bounds=(0.0, 10.0)),
+    Param("landing_offset_return_s", _G.landing_offset_return_s, "a leg that lands keeps the height the swing "
+          "gave its foot relative to the plan (slopes, steps: no push into the ground at the change of law); that "
+          "offset decays with this time constant (s); 0 = off", bounds=(0.0, 100.0)),
     Param("swing_on_stance_plane", _G.swing_on_stance_plane, "swing tracking: the planned displacement from the "
           "stance sole is turned by the stance sole's tilt and the swing sole kept parallel to it (the foot lands on "
           "the plane of a slope); false: level, at the planned height relative to the stance sole"),
@@ -54,6 +69,12 @@ SPEC = (
           "from the model's (pendulum) ZMP is tracked with this time constant and added to the CoM (s); 0 = off",
           bounds=(0.0, 100.0)),
     Param("com_offset_max_m", _G.com_offset_max_m, "bound of the estimated CoM offset (m)", bounds=(0.0, 0.2)),
+    Param("sensed_support_phase", _G.sensed_support_phase, "the Newton-Euler feedforward is computed for the "
+          "support phase of the sensed contacts (both feet loaded: double support, one: its single support, none: "
+          "the plan's); false: the plan's phase"),
+    Param("load_scale_filter_s", _G.load_scale_filter_s, "load scale: the feedforward torques are multiplied by "
+          "the ratio of the sensed load to the model's weight above the F/T sensors, low-passed with this time "
+          "constant (s; bounded 0.5..1.5; the robot's masses off by one factor); 0 = off", bounds=(0.0, 100.0)),
     Param("contact_on_n", _E.contact_on_n, "a foot is in contact once its sensed normal force exceeds this (N)",
           bounds=(0.0, 1e3)),
     Param("contact_off_n", _E.contact_off_n, "... and until it drops below this (N), < contact_on_n",

@@ -19,9 +19,25 @@ Equations (docs/control.md gives the derivation and the sources):
    so the ankle yields until the sensed ground moment equals the desired one (the foot lies flat
    on an unknown slope: desired moment reached means the sole is loaded as planned), and returns
    to the plan with time constant T when the foot is in the air.
-4. CoM admittance (Caron et al. 2019, eq. 14): the pelvis is shifted horizontally by
-   Delta with Delta'' = A (p_sensed - p_d) - (2 sqrt(A_k) Delta' + A_k Delta), bounded; the legs
-   follow by the closed-form leg IK (ArchieModel.leg_angles_rad) with the soles where the plan has them.
+4. Foot force difference control (Kajita et al. 2010, eq. 19-20), see `_force_difference`; the
+   desired force split is the one of the ZMP distribution (eq. 2: p_d = s cop_R + (1 - s) cop_L with
+   the feet's desired CoPs, so p_d inside one sole puts all the load on it). Ground search: a foot the
+   plan has on the ground that senses no load is lowered at ground_search_m_s (an unknown step down).
+5. Pelvis attitude: hip offsets = attitude_gain * (the sensed tilt, low-passed with
+   attitude_lowpass_s): a slow lean is corrected; a fast oscillation (late commands) is not fed back.
+6. Swing foot tracking (`_swing_ik`): the plan relative to the stance sole as it is; at lift-off the
+   swing sole's offset from that (uneven ground) is kept and decays with swing_offset_return_s; a
+   swing foot that touches down early (higher ground) is not driven deeper than where it is.
+7. Landing offset: at landing the support leg keeps the height the swing gave its foot (relative to
+   the plan, pelvis frame), decaying with landing_offset_return_s, so the change of law does not
+   push the foot into the ground or lift it off (slopes, steps).
+8. The feedforward's support phase follows the sensed contacts (both feet loaded: double support;
+   one: its single support; none: the plan's), so the Newton-Euler recursion never loads a foot in
+   the air nor leaves a landed foot unloaded (support_phase of the Correction).
+9. Load scale: s = low-pass over load_scale_filter_s of the sensed normal forces' sum over the
+   model's weight above the F/T sensors (bounded 0.5..1.5, updated while a foot is loaded). The
+   Newton-Euler torques are linear in the masses and inertias, so with all of them off by one factor
+   the robot's torques are s times the model's (load_scale of the Correction; 0 = off).
 The corrected joint reference (q, qd) goes to the Newton-Euler feedforward and the servos.
 """
 from __future__ import annotations
@@ -52,11 +68,18 @@ class StabilizerGains:
     attitude_gain: float = 1.0          # hip offset per rad of pelvis tilt (rad/rad)
     attitude_rate_gain_s: float = 0.0   # hip offset per rad/s of pelvis tilt rate (s)
     attitude_max_offset_rad: float = 0.2
+    attitude_lowpass_s: float = 0.0     # the tilt the hip offsets answer is low-passed with this (s); 0 = as sensed
     force_diff_gain_m_per_ns: float = 1.5e-3  # foot force difference control: leg length rate per N of error
     force_diff_return_s: float = 1.0    # ... its return to the plan's leg lengths (s)
+    force_diff_share_from_cop: bool = False  # the desired force split from the feet's desired CoPs (eq. 4)
     force_diff_max_m: float = 0.03      # |Delta z| bound (m)
+    ground_search_m_s: float = 0.0      # a foot the plan has on the ground but unloaded is lowered at this speed (m/s)
     swing_on_stance_plane: bool = True  # the swing target turned by the stance sole's tilt (slopes)
     swing_tracking: bool = True         # the swing foot follows the plan relative to the stance sole as it is
+    swing_offset_return_s: float = 0.0  # the swing sole starts where it lifted off; the offset decays (s); 0 = off
+    landing_offset_return_s: float = 0.0  # a landed leg keeps its foot's height; the offset decays (s); 0 = off
+    sensed_support_phase: bool = False  # the feedforward's support phase from the sensed contacts (eq. 8)
+    load_scale_filter_s: float = 0.0    # time constant of the load scale estimate (s); 0 = off (eq. 9)
     blend_s: float = 0.05               # a change of law (swing <-> support) fades in with this time constant (s)
 
 
@@ -71,6 +94,8 @@ class Correction:
     dcm_error_m: np.ndarray
     ankle_offset_rad: dict   # leg -> (pitch, roll)
     hip_offset_rad: tuple    # (pitch, roll) of both hips
+    support_phase: str       # the phase the feedforward is computed for (eq. 8)
+    load_scale: float        # the feedforward torques' factor (eq. 9)
 
 
 def _clamp_to_sole(point_xy, sole_pos, sole_rot, length_m, width_m, margin_m):
@@ -82,6 +107,19 @@ def _clamp_to_sole(point_xy, sole_pos, sole_rot, length_m, width_m, margin_m):
 
 
 SWING_OF = {"left_stance": "right", "right_stance": "left"}
+LOAD_SCALE_BOUNDS = (0.5, 1.5)
+
+
+def _mass_below_kg(model, link: str) -> float:
+    """The mass of `link` and every link after it in the kinematic tree (kg)."""
+    return model.bodies[link].mass_kg + sum(_mass_below_kg(model, j.child) for j in model.joints if j.parent == link)
+
+
+def sensed_weight_n(model) -> float:
+    """The model's weight above the ankle F/T sensors (N): what the feet's normal forces sum to
+    standing still (the feet below the sensors are not weighed)."""
+    feet = sum(_mass_below_kg(model, model.joints[model.joint_index(f"{leg}_ankle_roll")].child) for leg in LEGS)
+    return (model.total_mass_kg - feet) * float(model.gravity_m_s2)
 
 
 def _pitch_roll(rot) -> np.ndarray:
@@ -104,6 +142,7 @@ class Stabilizer:
         self.geometry = {leg: leg_geometry(model, leg) for leg in LEGS}
         self.leg_index = {leg: np.array(self.geometry[leg].joint_indices) for leg in LEGS}
         self.ankle_above_sole_m = np.array([0.0, 0.0, model.ankle_height_m])
+        self.sensed_weight_n = sensed_weight_n(model)
         self.reset()
 
     def reset(self) -> None:
@@ -117,6 +156,11 @@ class Stabilizer:
         self.dz = 0.0  # foot force difference control: left sole up by dz/2, right down by dz/2 (pelvis z)
         self.blend = {leg: np.zeros(5) for leg in LEGS}   # decaying joint offset after a change of law
         self.prev_q = None
+        self.swing_offset = {leg: np.zeros(3) for leg in LEGS}
+        self.landing_height_m = {leg: 0.0 for leg in LEGS}
+        self.leg_dz = {leg: 0.0 for leg in LEGS}
+        self.tilt_lp = np.zeros(2)
+        self.load_scale = 1.0   # a support leg's sole raised by this in the pelvis frame (m)
 
     def _dcm(self, dt, com_ref, zmp_ref, est):
         g = self.gains
@@ -171,27 +215,36 @@ class Stabilizer:
         (1 - 2 s)(F_L + F_R) with s the desired ZMP's place between the soles (0 left, 1 right), by
         changing the legs' lengths: dz' = K ((F_L - F_R) - desired) - dz / T, the left sole raised by
         dz/2 and the right lowered by dz/2 (pelvis z; the analytic leg IK). So a foot on unknown
-        higher or lower ground is loaded as planned. In single support dz returns to 0."""
+        higher or lower ground is loaded as planned. In single support dz returns to 0. Each support
+        leg's sole is also raised by its landing offset (equation 6)."""
         g = self.gains
         fl, fr = est.normal_force_n["left"], est.normal_force_n["right"]
         rate = -self.dz / g.force_diff_return_s
         if ref.phase == "double_support":
-            a, b = plan_soles["left"][:2], plan_soles["right"][:2]
+            if g.force_diff_share_from_cop:  # the desired CoPs of the ZMP distribution (p_d in a sole: all on it)
+                length, width = self.sole
+                a, b = (_clamp_to_sole(p_d, est.sole_pos_in_world_m[leg], est.sole_rot_in_world[leg], length, width,
+                                       g.zmp_margin_m)[0] for leg in LEGS)
+            else:
+                a, b = plan_soles["left"][:2], plan_soles["right"][:2]
             ab = b - a
             share = min(max(float((p_d - a) @ ab) / max(float(ab @ ab), 1e-9), 0.0), 1.0)
             total = max(fl, 0.0) + max(fr, 0.0)
             rate += g.force_diff_gain_m_per_ns * ((max(fl, 0.0) - max(fr, 0.0)) - (1.0 - 2.0 * share) * total)
+            if g.ground_search_m_s > 0 and est.contact["left"] != est.contact["right"]:  # ground search
+                rate = 2.0 * g.ground_search_m_s * (1.0 if est.contact["left"] else -1.0)
         self.dz = min(max(self.dz + rate * dt, -g.force_diff_max_m), g.force_diff_max_m)
-        if self.dz == 0.0:
+        if self.dz == 0.0 and self.leg_dz["left"] == 0.0 and self.leg_dz["right"] == 0.0:
             return
         pelvis = np.asarray(ref.pelvis_in_world, dtype=float)
         for leg, sign in (("left", 0.5), ("right", -0.5)):
             geo = self.geometry[leg]
             sole_in_pelvis = pelvis[:3, :3].T @ (plan_soles[leg] - pelvis[:3, 3])
-            r = sole_in_pelvis + self.ankle_above_sole_m - geo.hip_in_pelvis_m + np.array([0.0, 0.0, sign * self.dz])
+            raise_m = sign * self.dz + self.leg_dz[leg]
+            r = sole_in_pelvis + self.ankle_above_sole_m - geo.hip_in_pelvis_m + np.array([0.0, 0.0, raise_m])
             q[self.leg_index[leg]] = self.model.leg_angles_rad(r)
 
-    def _swing_ik(self, leg, stance, plan_soles, est, tilt):
+    def _swing_ik(self, leg, stance, ref, plan_soles, est, tilt, dt):
         """Joint angles putting the swing sole where the plan has it relative to the stance sole as
         it is (estimated): the planned displacement turned by the stance sole's rotation, so on a
         slope the foot lands on the plane of the stance foot, and parallel to it; in the estimated
@@ -199,9 +252,22 @@ class Stabilizer:
         stance_rot = est.sole_rot_in_world[stance] if self.gains.swing_on_stance_plane else np.eye(3)
         ground = _pitch_roll(stance_rot)
         sole = est.sole_pos_in_world_m[stance] + stance_rot @ (plan_soles[leg] - plan_soles[stance])
+        if self.gains.swing_offset_return_s > 0:
+            if not self.swinging[leg]:
+                self.swing_offset[leg] = est.sole_pos_in_world_m[leg] - sole
+            elif dt > 0 and not est.contact[leg]:
+                self.swing_offset[leg] = self.swing_offset[leg] * math.exp(-dt / self.gains.swing_offset_return_s)
+            sole = sole + self.swing_offset[leg]
+            below = est.sole_pos_in_world_m[leg][2] - sole[2]
+            if est.contact[leg] and below > 0:  # touched down early (higher ground): no deeper than it is
+                self.swing_offset[leg][2] += below
+                sole[2] += below
         ankle_in_world = sole + stance_rot @ self.ankle_above_sole_m
         geo = self.geometry[leg]
         r = est.pelvis_rot_in_world.T @ (ankle_in_world - est.pelvis_pos_in_world_m) - geo.hip_in_pelvis_m
+        pelvis = np.asarray(ref.pelvis_in_world, dtype=float)
+        r_plan = pelvis[:3, :3].T @ (plan_soles[leg] - pelvis[:3, 3]) + self.ankle_above_sole_m - geo.hip_in_pelvis_m
+        self.landing_height_m[leg] = float(r[2] - r_plan[2])
         q_leg = np.array(self.model.leg_angles_rad(r))
         q_leg[3] += ground[0] - tilt[0]  # ankle pitch, ankle roll: the sole parallel to the stance sole
         q_leg[4] += ground[1] - tilt[1]
@@ -217,18 +283,29 @@ class Stabilizer:
         p_d, dcm_ref, err = self._dcm(dt, np.asarray(ref.com, dtype=float), np.asarray(ref.zmp, dtype=float), est)
         q = np.array(ref.q, dtype=float)
         qd = np.array(ref.qd, dtype=float)
+        swing = SWING_OF.get(ref.phase) if g.swing_tracking else None
+        for leg in LEGS:
+            if g.landing_offset_return_s <= 0 or leg == swing:
+                self.leg_dz[leg] = 0.0
+            elif self.swinging[leg]:  # landing: the support leg starts where the swing put the foot
+                self.leg_dz[leg] = min(max(self.landing_height_m[leg], -g.force_diff_max_m), g.force_diff_max_m)
+            elif dt > 0:
+                self.leg_dz[leg] *= math.exp(-dt / g.landing_offset_return_s)
         self._force_difference(dt, ref, plan_soles, p_d, est, q)
         p_d = self._foot_damping(dt, p_d, est, q, qd)
         R = est.pelvis_rot_in_world
         tilt = _pitch_roll(R)
         tilt_rate = est.pelvis_ang_vel_in_pelvis_rad_s[[1, 0]]
-        hip = np.clip(g.attitude_gain * tilt + g.attitude_rate_gain_s * tilt_rate,
+        if g.attitude_lowpass_s > 0 and dt > 0:
+            self.tilt_lp = self.tilt_lp + min(dt / g.attitude_lowpass_s, 1.0) * (tilt - self.tilt_lp)
+        else:
+            self.tilt_lp = tilt
+        hip = np.clip(g.attitude_gain * self.tilt_lp + g.attitude_rate_gain_s * tilt_rate,
                       -g.attitude_max_offset_rad, g.attitude_max_offset_rad)
-        swing = SWING_OF.get(ref.phase) if g.swing_tracking else None
         for leg in LEGS:
             idx = self.leg_index[leg]
             if leg == swing:
-                target = self._swing_ik(leg, "left" if leg == "right" else "right", plan_soles, est, tilt)
+                target = self._swing_ik(leg, "left" if leg == "right" else "right", ref, plan_soles, est, tilt, dt)
             else:
                 target = q[idx].copy()
                 ip, ir = self.hip_index[leg]
@@ -242,4 +319,23 @@ class Stabilizer:
             q[idx] = target + self.blend[leg]
         self.prev_q = q.copy()
         return Correction(q, qd, np.array([p_d[0], p_d[1], 0.0]), dcm_ref, err,
-                          {leg: tuple(self.theta[leg]) for leg in LEGS}, tuple(hip))
+                          {leg: tuple(self.theta[leg]) for leg in LEGS}, tuple(hip),
+                          self._support_phase(ref.phase, est), self._load_scale(dt, est))
+
+    def _support_phase(self, plan_phase: str, est: Estimate) -> str:
+        """Equation 8: the feedforward's support phase from the sensed contacts."""
+        if not self.gains.sensed_support_phase:
+            return plan_phase
+        left, right = est.contact["left"], est.contact["right"]
+        if left and right:
+            return "double_support"
+        return "left_stance" if left else "right_stance" if right else plan_phase
+
+    def _load_scale(self, dt: float, est: Estimate) -> float:
+        """Equation 9: the low-passed ratio of the sensed load to the model's weight above the sensors."""
+        tau = self.gains.load_scale_filter_s
+        if tau > 0 and dt > 0 and (est.contact["left"] or est.contact["right"]):
+            seen = sum(max(est.normal_force_n[leg], 0.0) for leg in LEGS) / self.sensed_weight_n
+            seen = min(max(seen, LOAD_SCALE_BOUNDS[0]), LOAD_SCALE_BOUNDS[1])
+            self.load_scale += min(dt / tau, 1.0) * (seen - self.load_scale)
+        return self.load_scale

@@ -5,7 +5,8 @@ mode feedforward: the command of a tick is the plan's (q, qd) and the Newton-Eul
 plan (paper eq. 1-8); it needs no measurement and may be sent ahead of its tick.
 mode stabilized: the command of tick k is computed when the measurements stamped k (encoders,
 IMU, ankle F/T) are in: the balance controller (archie_control) corrects (q, qd) and the
-Newton-Euler torques are those of the corrected reference (accelerations: the plan's).
+Newton-Euler torques are those of the corrected reference (accelerations: the plan's), for the
+Correction's support phase and times its load scale (archie_control.stabilizer, eq. 8-9).
 A reference without accelerations gets them by backward difference of the velocities of the
 previous reference (zero for the first).
 """
@@ -83,12 +84,13 @@ class CommandCore:
                 raise CommandError("measurements", f"mode stabilized: no measurements for tick {ref.stamp_ns} ns")
             q, qd, est, cor = self.controller.correct(ref, sensors)
         try:
-            res = self.dyn.sample(q, qd, qdd, ref.phase, ref.pelvis_in_world)
+            res = self.dyn.sample(q, qd, qdd, ref.phase if cor is None else cor.support_phase, ref.pelvis_in_world)
         except Exception as exc:  # keep running whatever the reference holds
             raise CommandError("inverse dynamics", f"inverse dynamics failed for tick {ref.stamp_ns} ns: {exc}") from None
-        bad = [name for name, v in (("position", q), ("velocity", qd), ("effort", res.tau_nm[0]),
+        tau = res.tau_nm[0] if cor is None or cor.load_scale == 1.0 else res.tau_nm[0] * cor.load_scale
+        bad = [name for name, v in (("position", q), ("velocity", qd), ("effort", tau),
                                     ("foot wrench", res.foot_wrench[0])) if not np.isfinite(v).all()]
         if bad:  # never publish a non-finite command (the ZMP is NaN where the ground would have to pull)
             raise CommandError("inverse dynamics", f"dropping tick {ref.stamp_ns} ns: non-finite {', '.join(bad)}")
-        return Command(ref.stamp_ns, np.asarray(q, dtype=float), np.asarray(qd, dtype=float), res.tau_nm[0], res,
+        return Command(ref.stamp_ns, np.asarray(q, dtype=float), np.asarray(qd, dtype=float), tau, res,
                        est, cor)
