@@ -438,9 +438,9 @@ def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, c
     """Analyse the bag at `path`; write into `out_dir`: fig*.png, zmp/com/tracking PNGs,
     csv/<topic>.csv, summary.json, report.md. Returns the summary dict (BagError on bad bags).
     decode: 'numpy' (fixed-layout topics by offsets) or 'objects' (every message deserialised;
-    the same tables, slower: see tables.read_tables). parallel: the CSVs (from the tables on) and
-    part of the figures are written by forked processes while this one goes on (timings: 'csv'
-    is then the rest of the wait for the CSVs)."""
+    the same tables, slower: see tables.read_tables). parallel: the figures are drawn by a forked
+    worker (two processes) while this one writes the CSVs (timings: 'csv', then 'figures': the
+    rest of the wait for the worker and what it left to draw here)."""
     out = Path(out_dir)
     timings = timings if timings is not None else {}
     clock = time.perf_counter()
@@ -459,8 +459,6 @@ def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, c
             tables = read_tables(bag, progress=progress, decode=decode)
             lap("read")
             out.mkdir(parents=True, exist_ok=True)
-            # the CSVs need only the tables: written by a forked process during the rest
-            csv_child = _in_child(export_csv, tables, out / "csv") if (csv and parallel) else None
             robot = PinocchioRobot()
             if contact_force_n is None:
                 contact_force_n = CONTACT_FORCE_FRACTION * robot.model.total_mass_kg * robot.model.gravity_m_s2
@@ -470,25 +468,18 @@ def analyze_bag(path, out_dir, margin_bound_m: float = DEFAULT_MARGIN_BOUND_M, c
             summary["stamp_counts"] = stamp_counts(tables)
             lap("dynamics")
         summary["warnings"] = warnings
-        csv_files = {t: t.strip("/").replace("/", "__") + ".csv" for t, tab in tables.items() if tab.n}
-        if figures:
-            wanted = wanted_figures(run)
-            drawn = worker.draw(run, robot.model, out, margin_bound_m) if worker is not None else {}
-            if any(k not in drawn for k in wanted):   # sequential, or what the worker did not draw: here
-                from .figures import make_figures
-                drawn.update(make_figures(run, robot.model, out, margin_bound_m,
-                                          only=[k for k in wanted if k not in drawn]))
-            summary["figures"] = {k: drawn[k] for k in wanted}
-        else:
-            summary["figures"] = {}
-        lap("figures")
-        if csv:
-            if not (csv_child is not None and csv_child()):    # sequential, or the child failed: here (errors surface)
-                csv_files = export_csv(tables, out / "csv")
-            summary["csv"] = {t: f"csv/{f}" for t, f in csv_files.items()}
-        else:
-            summary["csv"] = {}
+        wanted = wanted_figures(run) if figures else []
+        # the worker draws (two processes) while this process writes the CSVs
+        sent = worker is not None and worker.send(run, robot.model, out, margin_bound_m)
+        summary["csv"] = {t: f"csv/{f}" for t, f in export_csv(tables, out / "csv").items()} if csv else {}
         lap("csv")
+        drawn = worker.collect() if sent else {}
+        if any(k not in drawn for k in wanted):     # sequential, or what the worker did not draw: here
+            from .figures import make_figures
+            drawn.update(make_figures(run, robot.model, out, margin_bound_m,
+                                      only=[k for k in wanted if k not in drawn]))
+        summary["figures"] = {k: drawn[k] for k in wanted}
+        lap("figures")
     finally:
         if worker is not None:
             worker.close()
@@ -512,32 +503,12 @@ def _fork_safe() -> bool:
     return hasattr(os, "fork") and not others
 
 
-def _in_child(fn, *args):
-    """Run fn(*args) in a forked process (writing files while the parent goes on); returns a
-    function that waits for it: True if it succeeded (False: the caller does the work itself).
-    None where fork is unavailable or not safe (_fork_safe)."""
-    import multiprocessing
-    if not _fork_safe():
-        return None
-    proc = multiprocessing.get_context("fork").Process(target=fn, args=args, daemon=True)
-    proc.start()
-
-    def wait() -> bool:
-        proc.join(CHILD_TIMEOUT_S)
-        if proc.is_alive():
-            proc.kill()
-            proc.join()
-            return False
-        return proc.exitcode == 0
-    return wait
-
-
 class FigureWorker:
     """The figures in two other processes, with matplotlib's import off the critical path:
     started (forked) before the bag is read, the worker imports the figures module (matplotlib,
-    about 0.3 s) on the other core meanwhile and waits; `draw` sends it the run (pickled through
+    about 0.3 s) on the other core meanwhile and waits; `send` hands it the run (pickled through
     a pipe, ~14 MB for 60 s: tens of ms); it forks once more (the fork has matplotlib and the run
-    already) and both draw one group of figures (figures.split_groups). Returns
+    already) and both draw one group of figures (figures.split_groups); `collect` returns
     {key: file} of the figures drawn; the caller draws any other (a failed or stuck worker)."""
 
     def __init__(self, proc, conn):
@@ -555,13 +526,24 @@ class FigureWorker:
         theirs.close()
         return cls(proc, mine)
 
-    def draw(self, run, model, out: Path, margin_bound_m: float) -> dict[str, str]:
+    def send(self, run, model, out: Path, margin_bound_m: float) -> bool:
+        """Hand the worker the run (once its import is done); False: it failed or hangs
+        (closed: the caller draws)."""
         import pickle
+        try:
+            if self.conn.poll(CHILD_TIMEOUT_S) and self.conn.recv() == ("ready", None):
+                self.conn.send_bytes(pickle.dumps((run, model, str(out), margin_bound_m), pickle.HIGHEST_PROTOCOL))
+                return True
+        except (OSError, EOFError):     # the worker died
+            pass
+        self.close()
+        return False
+
+    def collect(self) -> dict[str, str]:
+        """Wait for the figures sent: {key: file} of those drawn ({}: the worker died or is stuck);
+        the worker is closed then."""
         deadline = time.monotonic() + CHILD_TIMEOUT_S
         try:
-            if not (self.conn.poll(CHILD_TIMEOUT_S) and self.conn.recv() == ("ready", None)):
-                return {}              # the import failed or hangs
-            self.conn.send_bytes(pickle.dumps((run, model, str(out), margin_bound_m), pickle.HIGHEST_PROTOCOL))
             while self.conn.poll(max(0.0, deadline - time.monotonic())):
                 kind, value = self.conn.recv()
                 if kind == "pid":
