@@ -576,8 +576,13 @@ def node_parameters(a: argparse.Namespace, plan_duration_s: float | None, bag_di
 
 
 def _preimport_analysis() -> threading.Thread:
-    """Import the bag analysis (scipy & co., about 1 s) in a thread while the nodes stop (after
-    the simulator's end: no per-tick message is then at stake), so the summary waits less."""
+    """Import the bag analysis (scipy & co., about 1 s) in a thread, so the summary waits less:
+    in lockstep from tick 0 (the pipeline leaves most of a core idle and no tick runs without its
+    command), in realtime while the nodes stop (after the simulator's end: no per-tick message is
+    then at stake). Once per process: a second call returns the first thread."""
+    if _PREIMPORT:
+        return _PREIMPORT[0]
+
     def work():
         try:
             import archie_analysis.core  # noqa: F401
@@ -748,6 +753,8 @@ def main(argv=None) -> int:
             report = liveness.read()
             if report is not None and report.get("clock_s") is not None and "first_clock" not in timeline:
                 timeline["first_clock"] = round(float(report.get("t", time.monotonic())) - t_exec, 3)
+                if a.time_mode == "lockstep":
+                    _preimport_analysis()  # beside the walk (see there)
             if report is not None and report.get("finished"):
                 sim_finished[0] = True
             return report
@@ -775,7 +782,7 @@ def main(argv=None) -> int:
                                 on_tick=on_tick)
         sim_code = sim.poll()
         mark("sim_end")
-        _preimport_analysis()  # while the nodes stop
+        _preimport_analysis()  # while the nodes stop (in lockstep: under way since tick 0)
         if fault is not None and fault.name == "gait" and procs.procs["gait"][0].returncode == 2:
             # the gait node plans the walk in its constructor and refuses an unreachable step
             failure = f"the walk cannot be planned: {_gait_refusal(run / 'logs' / 'gait.log') or fault.reason}"
