@@ -68,18 +68,18 @@ class StabilizerGains:
     attitude_gain: float = 1.0          # hip offset per rad of pelvis tilt (rad/rad)
     attitude_rate_gain_s: float = 0.0   # hip offset per rad/s of pelvis tilt rate (s)
     attitude_max_offset_rad: float = 0.2
-    attitude_lowpass_s: float = 0.0     # the tilt the hip offsets answer is low-passed with this (s); 0 = as sensed
+    attitude_lowpass_s: float = 0.3     # the tilt the hip offsets answer is low-passed with this (s); 0 = as sensed
     force_diff_gain_m_per_ns: float = 1.5e-3  # foot force difference control: leg length rate per N of error
     force_diff_return_s: float = 1.0    # ... its return to the plan's leg lengths (s)
-    force_diff_share_from_cop: bool = False  # the desired force split from the feet's desired CoPs (eq. 4)
-    force_diff_max_m: float = 0.03      # |Delta z| bound (m)
-    ground_search_m_s: float = 0.0      # a foot the plan has on the ground but unloaded is lowered at this speed (m/s)
+    force_diff_share_from_cop: bool = True  # the desired force split from the feet's desired CoPs (eq. 4)
+    force_diff_max_m: float = 0.05      # |Delta z| bound (m)
+    ground_search_m_s: float = 0.1      # a foot the plan has on the ground but unloaded is lowered at this speed (m/s)
     swing_on_stance_plane: bool = True  # the swing target turned by the stance sole's tilt (slopes)
     swing_tracking: bool = True         # the swing foot follows the plan relative to the stance sole as it is
-    swing_offset_return_s: float = 0.0  # the swing sole starts where it lifted off; the offset decays (s); 0 = off
-    landing_offset_return_s: float = 0.0  # a landed leg keeps its foot's height; the offset decays (s); 0 = off
-    sensed_support_phase: bool = False  # the feedforward's support phase from the sensed contacts (eq. 8)
-    load_scale_filter_s: float = 0.0    # time constant of the load scale estimate (s); 0 = off (eq. 9)
+    swing_offset_return_s: float = 0.1  # the swing sole starts where it lifted off; the offset decays (s); 0 = off
+    landing_offset_return_s: float = 1.0  # a landed leg keeps its foot's height; the offset decays (s); 0 = off
+    sensed_support_phase: bool = True  # the feedforward's support phase from the sensed contacts (eq. 8)
+    load_scale_filter_s: float = 0.5    # time constant of the load scale estimate (s); 0 = off (eq. 9)
     blend_s: float = 0.05               # a change of law (swing <-> support) fades in with this time constant (s)
 
 
@@ -153,6 +153,7 @@ class Stabilizer:
         self.com_offset = np.zeros(2)
         self.prev_com_vel_ref = None
         self.swinging = {leg: False for leg in LEGS}
+        self.touched_down = {leg: True for leg in LEGS}  # sensed in contact since its last swing
         self.dz = 0.0  # foot force difference control: left sole up by dz/2, right down by dz/2 (pelvis z)
         self.blend = {leg: np.zeros(5) for leg in LEGS}   # decaying joint offset after a change of law
         self.prev_q = None
@@ -216,7 +217,8 @@ class Stabilizer:
         changing the legs' lengths: dz' = K ((F_L - F_R) - desired) - dz / T, the left sole raised by
         dz/2 and the right lowered by dz/2 (pelvis z; the analytic leg IK). So a foot on unknown
         higher or lower ground is loaded as planned. In single support dz returns to 0. Each support
-        leg's sole is also raised by its landing offset (equation 6)."""
+        leg's sole is also raised by its landing offset (equation 7); the ground search lowers the
+        offset of a foot not yet down while the other carries the robot."""
         g = self.gains
         fl, fr = est.normal_force_n["left"], est.normal_force_n["right"]
         rate = -self.dz / g.force_diff_return_s
@@ -230,9 +232,13 @@ class Stabilizer:
             ab = b - a
             share = min(max(float((p_d - a) @ ab) / max(float(ab @ ab), 1e-9), 0.0), 1.0)
             total = max(fl, 0.0) + max(fr, 0.0)
-            rate += g.force_diff_gain_m_per_ns * ((max(fl, 0.0) - max(fr, 0.0)) - (1.0 - 2.0 * share) * total)
-            if g.ground_search_m_s > 0 and est.contact["left"] != est.contact["right"]:  # ground search
-                rate = 2.0 * g.ground_search_m_s * (1.0 if est.contact["left"] else -1.0)
+            searching = [leg for leg in LEGS if not self.touched_down[leg]]
+            if g.ground_search_m_s > 0 and len(searching) == 1 and est.contact[SWING_OF[f"{searching[0]}_stance"]]:
+                # ground search: only the foot not yet down is lowered (the loaded leg keeps its length)
+                leg = searching[0]
+                self.leg_dz[leg] = max(self.leg_dz[leg] - g.ground_search_m_s * dt, -g.force_diff_max_m)
+            else:
+                rate += g.force_diff_gain_m_per_ns * ((max(fl, 0.0) - max(fr, 0.0)) - (1.0 - 2.0 * share) * total)
         self.dz = min(max(self.dz + rate * dt, -g.force_diff_max_m), g.force_diff_max_m)
         if self.dz == 0.0 and self.leg_dz["left"] == 0.0 and self.leg_dz["right"] == 0.0:
             return
@@ -285,11 +291,14 @@ class Stabilizer:
         qd = np.array(ref.qd, dtype=float)
         swing = SWING_OF.get(ref.phase) if g.swing_tracking else None
         for leg in LEGS:
-            if g.landing_offset_return_s <= 0 or leg == swing:
+            plan_swing = leg == SWING_OF.get(ref.phase)
+            self.touched_down[leg] = (not plan_swing) and (self.touched_down[leg] or bool(est.contact[leg]))
+        for leg in LEGS:
+            if leg == swing:
                 self.leg_dz[leg] = 0.0
-            elif self.swinging[leg]:  # landing: the support leg starts where the swing put the foot
+            elif g.landing_offset_return_s > 0 and self.swinging[leg]:  # landing: the leg starts where the foot is
                 self.leg_dz[leg] = min(max(self.landing_height_m[leg], -g.force_diff_max_m), g.force_diff_max_m)
-            elif dt > 0:
+            elif g.landing_offset_return_s > 0 and dt > 0:
                 self.leg_dz[leg] *= math.exp(-dt / g.landing_offset_return_s)
         self._force_difference(dt, ref, plan_soles, p_d, est, q)
         p_d = self._foot_damping(dt, p_d, est, q, qd)
@@ -326,7 +335,9 @@ class Stabilizer:
         """Equation 8: the feedforward's support phase from the sensed contacts."""
         if not self.gains.sensed_support_phase:
             return plan_phase
-        left, right = est.contact["left"], est.contact["right"]
+        # a foot the plan has on the ground counts once it touched down since its swing (a landed foot
+        # that bounces off for some ticks keeps its share); a swing foot counts while it is loaded
+        left, right = (bool(est.contact[leg]) or self.touched_down[leg] for leg in LEGS)
         if left and right:
             return "double_support"
         return "left_stance" if left else "right_stance" if right else plan_phase

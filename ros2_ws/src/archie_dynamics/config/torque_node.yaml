@@ -34,7 +34,7 @@ torque_node:
     # pelvis attitude: hip offset per rad/s of sensed tilt rate (s) [in [0, 1]]
     attitude_rate_gain_s: 0.0
     # pelvis attitude: the sensed tilt the hip offsets answer is low-passed with this time constant (s; a slow lean is corrected, a fast oscillation not fed back); 0 = as sensed [in [0, 10]]
-    attitude_lowpass_s: 0.0
+    attitude_lowpass_s: 0.3
     # bound of the attitude's hip offsets (rad) [in [0, 0.5]]
     attitude_max_offset_rad: 0.2
     # foot force difference control: leg length rate per newton of the difference of the feet's normal forces from the desired one (m/(N s)); 0 = off [in [0, 0.1]]
@@ -42,15 +42,15 @@ torque_node:
     # foot force difference control: the legs return to the plan's lengths with this time constant (s) [in [0.001, 1000]]
     force_diff_return_s: 1.0
     # foot force difference control: the desired split of the load from the feet's desired centres of pressure of the ZMP distribution (a desired ZMP in one sole puts all the load on it); false: from the desired ZMP's place between the sole origins
-    force_diff_share_from_cop: false
+    force_diff_share_from_cop: true
     # bound of the leg length difference (m) [in [0, 0.1]]
-    force_diff_max_m: 0.03
+    force_diff_max_m: 0.05
     # ground search: in double support a foot still unloaded is lowered at this speed (m/s; the leg length difference of the force difference control); 0 = off [in [0, 1]]
-    ground_search_m_s: 0.0
+    ground_search_m_s: 0.1
     # swing tracking: the swing sole starts from where it lifted off (uneven ground); that offset from the plan decays with this time constant (s); 0 = off [in [0, 10]]
-    swing_offset_return_s: 0.0
+    swing_offset_return_s: 0.1
     # a leg that lands keeps the height the swing gave its foot relative to the plan (slopes, steps: no push into the ground at the change of law); that offset decays with this time constant (s); 0 = off [in [0, 100]]
-    landing_offset_return_s: 0.0
+    landing_offset_return_s: 1.0
     # swing tracking: the planned displacement from the stance sole is turned by the stance sole's tilt and the swing sole kept parallel to it (the foot lands on the plane of a slope); false: level, at the planned height relative to the stance sole
     swing_on_stance_plane: true
     # the swing foot follows the plan relative to the stance sole as it is (estimated), in the estimated pelvis frame; false: the plan's joints
@@ -64,9 +64,9 @@ torque_node:
     # bound of the estimated CoM offset (m) [in [0, 0.2]]
     com_offset_max_m: 0.05
     # the Newton-Euler feedforward is computed for the support phase of the sensed contacts (both feet loaded: double support, one: its single support, none: the plan's); false: the plan's phase
-    sensed_support_phase: false
+    sensed_support_phase: true
     # load scale: the feedforward torques are multiplied by the ratio of the sensed load to the model's weight above the F/T sensors, low-passed with this time constant (s; bounded 0.5..1.5; the robot's masses off by one factor); 0 = off [in [0, 100]]
-    load_scale_filter_s: 0.0
+    load_scale_filter_s: 0.5
     # a foot is in contact once its sensed normal force exceeds this (N) [in [0, 1000]]
     contact_on_n: 8.0
     # ... and until it drops below this (N), < contact_on_n [in [0, 1000]]
