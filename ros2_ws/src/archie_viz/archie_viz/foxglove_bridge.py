@@ -39,6 +39,7 @@ class FoxgloveBridge(Node):
     def __init__(self):
         super().__init__("archie_foxglove_bridge")
         import foxglove
+        from foxglove.websocket import ServerListener
         self.p = declare(self, SPEC)
         self.lock = threading.Lock()
         self.latched: dict[str, bytes] = {}   # last message of each transient-local topic
@@ -46,7 +47,7 @@ class FoxgloveBridge(Node):
         self.forwarded = 0
         bridge = self
 
-        class Listener:
+        class Listener(ServerListener):  # the SDK's no-op callbacks for the rest (unsubscribe, ...)
             def on_subscribe(self, client, channel):
                 with bridge.lock:
                     bridge.resend.add(channel.topic)
