@@ -52,9 +52,6 @@ class FoxgloveBridge(Node):
                 with bridge.lock:
                     bridge.resend.add(channel.topic)
 
-        self.server = foxglove.start_server(name="archie", host=self.p["host"], port=self.p["port"],
-                                            server_listener=Listener(), supported_encodings=["cdr"])
-        self.port = self.server.port
         self.channels = {}
         for spec in self.p["topics"]:
             name, msgtype = topics.parse_topic_spec(spec)
@@ -65,6 +62,11 @@ class FoxgloveBridge(Node):
             latched = qos.durability == "transient_local"
             lean_subscription(self, topics.message_class(msgtype), name,
                               (lambda raw, n=name, lt=latched: self._forward(n, raw, lt)), qos.to_rclpy(), raw=True)
+        # the server starts once every channel exists: a client connecting earlier saw a partial set
+        # and could subscribe to a channel id the server did not know yet
+        self.server = foxglove.start_server(name="archie", host=self.p["host"], port=self.p["port"],
+                                            server_listener=Listener(), supported_encodings=["cdr"])
+        self.port = self.server.port
         self.create_timer(0.2, self._resend_latched)
         self.get_logger().info(f"Foxglove WebSocket server on ws://{self.p['host']}:{self.port}: "
                                f"{len(self.channels)} topics")
